@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from cab_plant.hardware import KINDS, Hardware, stop_force
+from cab_plant.hardware import KINDS, Hardware
+from cab_plant.kernel import stop_force
 from cab_plant.params import truck_params
 from cab_plant.truck import RoadInput, TruckModel
 from cabrig_common.vehicle import load_vehicle
@@ -47,7 +48,7 @@ def test_semi_active_valve_limits_and_lag(vehicle):
     """At a fixed relative velocity the damping follows the command's c = -F/v inside
     [c_min, c_max] with the first-order valve lag (exact exponential)."""
     p = truck_params(vehicle)
-    hw = Hardware("semi_active", [p], (0, 1, 2, 3))
+    hw = Hardware([p], "semi_active")
     c_min, c_max, tau = (p.hw[k] for k in ("semi_active.c_min", "semi_active.c_max",
                                            "semi_active.tau_valve"))
     v = np.full((1, 4), 0.2)
@@ -64,7 +65,7 @@ def test_semi_active_valve_limits_and_lag(vehicle):
 
 def test_ideal_semi_active_is_the_thesis_gate(vehicle):
     p = truck_params(vehicle)
-    hw = Hardware("semi_active_ideal", [p], (0, 1, 2, 3))
+    hw = Hardware([p], "semi_active_ideal")
     v = np.array([[0.1, -0.1, 0.1, 0.0]])
     cmd = np.array([[-5000.0, -5000.0, 7000.0, 300.0]])
     hw.hold(cmd, v, False, DT)
@@ -74,7 +75,7 @@ def test_ideal_semi_active_is_the_thesis_gate(vehicle):
 def test_active_force_limit_and_bandwidth(vehicle):
     p = truck_params(vehicle)
     f_max, bw = p.hw["active.f_max"], p.hw["active.bandwidth"]
-    hw = Hardware("active", [p], (0, 1, 2, 3))
+    hw = Hardware([p], "active")
     v = np.zeros((1, 4))
     cmd = np.array([[1e6, -1e6, 0.5 * f_max, 0.0]])
     tau = 1 / (2 * np.pi * bw)
@@ -96,7 +97,7 @@ def test_passive_curve_is_the_yaml_table(vehicle):
     """The passive hardware reproduces passive_damper.v_/f_ (np.interp, as the passive
     controller does) and continues the end slopes outside the table."""
     p = truck_params(vehicle)
-    hw = Hardware("passive", [p], (0, 1, 2, 3))
+    hw = Hardware([p], "passive")
     vf, ff, vr, fr = (np.array(vehicle[f"passive_damper.{k}"])
                       for k in ("v_front", "f_front", "v_rear", "f_rear"))
     for vel in np.linspace(vf[0], vf[-1], 37):
@@ -117,12 +118,11 @@ def test_stop_force_engages_exactly_at_clearance(vehicle):
     cab = truck_params(vehicle).cab
     cl, k, pr = cab["stop_clearance"], cab["k_stop"], cab["stop_progression"]
     s = np.array([-cl - 0.004, -cl, -cl + 1e-9, 0.0, cl - 1e-9, cl, cl + 0.004])
-    f = stop_force(s, np.zeros_like(s), cl, k, pr, 0.0)
+    f = [stop_force(x, 0.0, np.array([cl, k, pr, 0.0])) for x in s]
     d = 0.004
     np.testing.assert_allclose(f, [k * d * (1 + d / pr), 0, 0, 0, 0, 0, -k * d * (1 + d / pr)])
     # damping while in contact, but a stop never pulls (bump) or pushes (rebound)
-    f = stop_force(np.array([-cl - 1e-4]), np.array([5.0]), cl, k, pr, 800.0)
-    assert f[0] == 0.0
+    assert stop_force(-cl - 1e-4, 5.0, np.array([cl, k, pr, 800.0])) == 0.0
 
 
 def test_stops_in_the_model(vehicle):
@@ -156,7 +156,7 @@ def test_failsafe_as_documented(vehicle, kind):
     v = s.rel_v
     side = np.array([0, 0, 1, 1])
     if kind == "passive":
-        hw = Hardware("passive", [m.params], (0, 1, 2, 3))
+        hw = Hardware([m.params], "passive")
         np.testing.assert_allclose(s.damper_force, hw.passive_force(v[None])[0])
     elif kind == "passive_linear":
         c = np.where(side, vehicle["cab.c_r"], vehicle["cab.c_f"])
@@ -168,7 +168,7 @@ def test_failsafe_as_documented(vehicle, kind):
         np.testing.assert_allclose(s.damper_force, -c * v, rtol=1e-9)
     else:
         # the actuator tracks the passive-curve force with its lag: compare loosely
-        hw = Hardware("passive", [m.params], (0, 1, 2, 3))
+        hw = Hardware([m.params], "passive")
         want = hw.passive_force(v[None])[0]
         assert np.max(np.abs(s.damper_force - want)) < 0.3 * np.max(np.abs(want)) + 20.0
 

@@ -342,3 +342,25 @@ def test_run_equals_step_and_sensors(vehicle, kind):
         for name, s in f.imu.items():
             np.testing.assert_allclose(out["imu"][name][0][i], s.linear_acceleration, atol=1e-12)
             np.testing.assert_allclose(out["imu"][name][2][i], s.orientation, atol=1e-15)
+
+
+def test_large_batch_shared_among_cores_matches_single_models(vehicle):
+    """A batch large enough for the parallel kernel, on a road that reaches the end stops:
+    each variant is stepped on its own (its own substeps near a stop), so it is bit-identical
+    to the single model with its parameters."""
+    n, cf = 400, np.linspace(1500.0, 8000.0, 80)
+    z, zd = _rough_road(n, seed=6)
+    z, zd = 8 * z, 8 * zd
+    b = TruckBatch.variants(vehicle, {"cab.c_f": cf}, hardware_front="active")
+    picks = (0, 41, 79)
+    singles = [TruckModel(dict(vehicle, **{"cab.c_f": cf[i]}), "active") for i in picks]
+    for k in range(n):
+        cmd = np.full(4, 800.0 * np.sin(0.05 * k))
+        b.step(cmd, np.r_[z[k], zd[k], 0.0], np.r_[z[k + 1], zd[k + 1], 0.0])
+        for s in singles:
+            s.step(cmd, RoadInput(z[k], zd[k], 0.0), RoadInput(z[k + 1], zd[k + 1], 0.0))
+    assert b._core.contact_substeps > 0
+    out = b.outputs()
+    for i, s in zip(picks, singles, strict=True):
+        np.testing.assert_array_equal(b.state[i], s.state)
+        np.testing.assert_array_equal(out["damper_force"][i], s.sensors().damper_force)

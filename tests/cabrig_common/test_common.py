@@ -136,16 +136,18 @@ def test_passive_damper_curve_plant_and_controller_agree_beyond_the_table():
     import numpy as np
 
     from cab_controller.laws import make_law
-    from cab_plant.hardware import curve_force
+    from cab_plant.hardware import Hardware
+    from cab_plant.params import truck_params
     from cabrig_common.damper_curve import check_curve
 
     flat = load_vehicle()
     v = np.linspace(-2.5, 2.5, 101)
     law = make_law("passive")
+    hw = Hardware([truck_params(flat)], "passive")
     for side, corners in (("front", slice(0, 2)), ("rear", slice(2, 4))):
         table = flat[f"passive_damper.v_{side}"], flat[f"passive_damper.f_{side}"]
         vt, ft = check_curve(side, *table)
-        plant = curve_force(v, vt, ft)
+        plant = np.array([hw.passive_force(np.full((1, 4), x))[0, corners][0] for x in v])
         ctrl = np.array([law.command(np.full(4, x), np.zeros(4))[corners][0] for x in v])
         assert np.allclose(plant, ctrl, rtol=1e-12, atol=1e-9)
         slope_out = (plant[-1] - plant[-2]) / (v[-1] - v[-2])

@@ -12,7 +12,7 @@ A road vector is [z_post fl fr rl rr (m), zdot_post (m/s), steering-wheel angle 
 
 import numpy as np
 
-from cab_plant.core import DT, Core
+from cab_plant.core import DT, Core, channels
 from cab_plant.hardware import check_kind
 from cab_plant.params import truck_params
 
@@ -87,5 +87,5 @@ class TruckBatch:
                         bool(failsafe))
 
     def outputs(self) -> dict:
-        """Sensor arrays at t (see cab_plant.core.Core.outputs), leading axis = variant."""
-        return self._core.outputs()
+        """Sensor arrays at t by name (cab_plant.core.channels), leading axis = variant."""
+        return channels(self._core.outputs())

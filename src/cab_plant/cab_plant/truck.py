@@ -11,9 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cab_plant.core import DT, Core
+from cab_plant import kernel
+from cab_plant.core import CHANNELS, DT, IMU_COLUMNS, Core, channels
 from cab_plant.hardware import check_kind
-from cab_plant.params import IMU_NAMES, truck_params
+from cab_plant.params import truck_params
 
 
 @dataclass
@@ -40,14 +41,14 @@ class RoadInput:
         return u
 
 
-@dataclass
+@dataclass(slots=True)
 class ImuSample:
     linear_acceleration: np.ndarray  # (3,) m/s^2, sensor frame, includes gravity (REP-145)
     angular_velocity: np.ndarray     # (3,) rad/s, sensor frame
     orientation: np.ndarray          # (4,) quaternion x, y, z, w (global roll, pitch, heading)
 
 
-@dataclass
+@dataclass(slots=True)
 class SensorFrame:
     t: float
     upper_z: np.ndarray   # (4,) cab-side mount position, m
@@ -64,6 +65,22 @@ class SensorFrame:
 
 # noise standard deviations per unit of `sensor_noise` (which is the accelerometer sigma, m/s^2)
 NOISE_SCALE = {"acc": 1.0, "gyro": 0.01, "pos": 1e-3, "vel": 1e-2, "force": 10.0}
+
+
+def _noise_sigmas() -> np.ndarray:
+    """(NOUT,) noise sigma per sensor output column per unit of sensor_noise (stroke and
+    relative velocity follow from the noisy mount values; orientation exact)."""
+    kinds = {"upper_z": "pos", "lower_z": "pos", "upper_v": "vel", "lower_v": "vel",
+             "damper_force": "force", "end_stop_force": "force"}
+    sig = np.zeros(kernel.NOUT)
+    for j, key in enumerate(CHANNELS):
+        sig[4 * j:4 * j + 4] = NOISE_SCALE[kinds[key]] if key in kinds else 0.0
+    for b in IMU_COLUMNS.values():
+        sig[b:b + 3], sig[b + 3:b + 6] = NOISE_SCALE["acc"], NOISE_SCALE["gyro"]
+    return sig
+
+
+NOISE_SIGMAS = _noise_sigmas()
 
 
 class TruckModel:
@@ -156,47 +173,25 @@ class TruckModel:
         if fs.shape != (k,):
             raise ValueError(f"run: failsafe must be (K,) booleans, got {fs.shape}")
         core = self._core
-        snaps = [core.snapshot()]
-        for i in range(k):
-            core.step(cmds[i:i + 1], u[i:i + 1], u[i + 1:i + 2], bool(fs[i]))
-            snaps.append(core.snapshot())
+        out = channels(core.outputs(core.run(cmds, u, fs)))
         self._road_cache = (None, None)
-        x = np.concatenate([s[0] for s in snaps])
-        road = np.concatenate([s[1] for s in snaps])
-        hw = tuple(
-            tuple(np.concatenate([s[2][g][j] for s in snaps]) for j in range(3))
-            + (np.array([[s[2][g][3]] for s in snaps]),)
-            for g in range(len(core.hw)))
-        out = core.outputs((x, road, hw))
         out["stroke"] = out["upper_z"] - out["lower_z"]
         out["rel_v"] = out["upper_v"] - out["lower_v"]
         out["t"] = (core.k - k + np.arange(k + 1)) * self.dt
         return out
 
-    def _measure(self) -> dict:
-        return self._core.outputs(row=0)
+    def _measure(self) -> np.ndarray:
+        return self._core.outputs()[0]
 
     def sensors(self) -> SensorFrame:
         """The sensor values at the current t (delayed by sensor_latency_steps, with noise)."""
-        m = self._history[0] if self.sensor_latency_steps and self._history else self._measure()
+        o = self._history[0] if self.sensor_latency_steps and self._history else self._measure()
         if self.sensor_noise > 0:
-            m = self._noisy(m)
-        imu = {n: ImuSample(*m["imu"][n]) for n in IMU_NAMES}
+            o = o + self._rng.normal(0.0, self.sensor_noise * NOISE_SIGMAS)
+            o[16:20], o[20:24] = o[0:4] - o[8:12], o[4:8] - o[12:16]   # stroke, rel_v
+        imu = {n: ImuSample(o[b:b + 3], o[b + 3:b + 6], o[b + 6:b + 10])
+               for n, b in IMU_COLUMNS.items()}
         return SensorFrame(
-            t=self.t, upper_z=m["upper_z"], upper_v=m["upper_v"], lower_z=m["lower_z"],
-            lower_v=m["lower_v"], stroke=m["upper_z"] - m["lower_z"],
-            rel_v=m["upper_v"] - m["lower_v"], damper_force=m["damper_force"],
-            end_stop_force=m["end_stop_force"], imu=imu)
-
-    def _noisy(self, m: dict) -> dict:
-        """White noise on every channel (sigma = sensor_noise * NOISE_SCALE); orientation exact."""
-        sig, rng = self.sensor_noise, self._rng
-
-        def add(a, kind):
-            return a + rng.normal(0.0, sig * NOISE_SCALE[kind], a.shape)
-
-        out = {k: add(m[k], kind) for k, kind in (
-            ("upper_z", "pos"), ("lower_z", "pos"), ("upper_v", "vel"), ("lower_v", "vel"),
-            ("damper_force", "force"), ("end_stop_force", "force"))}
-        out["imu"] = {n: (add(f, "acc"), add(w, "gyro"), q) for n, (f, w, q) in m["imu"].items()}
-        return out
+            t=self.t, upper_z=o[0:4], upper_v=o[4:8], lower_z=o[8:12], lower_v=o[12:16],
+            stroke=o[16:20], rel_v=o[20:24], damper_force=o[24:28],
+            end_stop_force=o[28:32], imu=imu)
