@@ -2,25 +2,28 @@
 
 1. One TruckModel, 20 s of a rough road, for each hardware kind: step() alone; step() +
    sensors() every step as plant_node calls them; run() (open loop, every sensor channel at
-   every step, outputs vectorised over time).
+   every step; its outputs are computed on all cores).
 2. TruckBatch of 256 variants (cab damping swept, so every variant has its own matrices), 20 s:
-   total simulated time of all variants / wall time.
-Wall and CPU time are both printed: on a shared, loaded machine the CPU figure is the fairer
-one. Single model: CPU of the thread that runs it (time.thread_time): a one-variant model is
-single-threaded, while OpenBLAS's worker threads keep spinning for ~0.1 s after the constructor's
-matrix exponentials, which process CPU would charge to the first steps. Batch: process CPU (the
-batched products may use those threads). Targets: single >= 100x, batch >= 2,000x real time.
+   total simulated time of all variants / wall time (blocks of variants on all cores).
+The compiled kernels are loaded first (from numba's cache: once per process; that time is
+printed on its own). Wall and CPU time are both printed: on a shared, loaded machine the CPU
+figure is the fairer one for serial work. Single model: CPU of the thread that runs it
+(time.thread_time; OpenBLAS's worker threads keep spinning for ~0.1 s after the constructor's
+matrix exponentials, which process CPU would charge to the first steps). Batch: process CPU.
+Targets: single >= 100x, batch >= 2,000x real time.
 """
 
 import argparse
 import time
 
+import numba
 import numpy as np
 from scipy import signal
 
 from cab_plant.batch import TruckBatch
 from cab_plant.hardware import KINDS
 from cab_plant.truck import RoadInput, TruckModel
+from cab_plant.warmup import warm_up
 from cabrig_common.vehicle import load_vehicle
 
 DT = 0.0025
@@ -86,7 +89,8 @@ def bench_batch(duration: float, variants: int) -> None:
 
     wall, cpu = timed(run)
     total = variants * duration
-    print(f"batch of {variants} variants, {duration:g} s each (set-up {build:.1f} s):")
+    print(f"batch of {variants} variants, {duration:g} s each (set-up {build:.1f} s, "
+          f"{numba.get_num_threads()} kernel threads):")
     print(f"  step only          {total / wall:7.0f}x real time in total (wall)"
           f" {total / cpu:7.0f}x (cpu)")
     batch.reset()
@@ -107,6 +111,9 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run")
     ap.add_argument("--variants", type=int, default=256, help="batch size")
     args = ap.parse_args()
+    t0 = time.perf_counter()
+    warm_up()
+    print(f"kernels loaded in {time.perf_counter() - t0:.2f} s (once per process)")
     bench_single(args.duration)
     bench_batch(args.duration, args.variants)
 

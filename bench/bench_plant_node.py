@@ -124,6 +124,8 @@ def model_only_rate(hardware: str, steps: int = 2000) -> float:
 
     model = TruckModel(load_vehicle(), hardware)
     road, cmd = RoadInput(np.zeros(4), np.zeros(4), 0.0), np.zeros(4)
+    model.step(cmd, road, road)   # loads the compiled kernels
+    model.sensors()
     t0 = time.process_time()
     for _ in range(steps):
         model.step(cmd, road, road)
