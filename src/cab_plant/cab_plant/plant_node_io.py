@@ -70,9 +70,9 @@ class JointReader:
 
 
 class PlantPublisher:
-    """Publishes one step of the plant (a SensorFrame) in the order of the lockstep protocol:
-    `/clock` (lockstep only), the five IMUs, `/cab/damper/applied`, `/cab/end_stops`, and last
-    `/cab/suspension/state`, all with the same stamp.
+    """Publishes one step of the plant (a SensorFrame), all with the same stamp: `/clock`
+    (lockstep only), `/cab/suspension/state` (early, so that the controllers' answer overlaps
+    the rest), the five IMUs, `/cab/damper/applied` and `/cab/end_stops`.
 
     `imu_covariance` maps each model IMU key to {"orientation", "angular_velocity",
     "linear_acceleration": 9 values, row-major 3x3}.
@@ -102,6 +102,14 @@ class PlantPublisher:
             m = self._clock_msg
             m.buf[m.stamp_off:m.stamp_off + 8] = stamp
             self._clock.publish(bytes(m.buf))
+        m = self._state
+        m.buf[m.stamp_off:m.stamp_off + 8] = stamp
+        pos, vel = m.values["position"], m.values["velocity"]
+        pos[:4] = frame.upper_z
+        pos[4:] = frame.lower_z
+        vel[:4] = frame.upper_v
+        vel[4:] = frame.lower_v
+        self.state_pub.publish(bytes(m.buf))
         imu = frame.imu
         for key, m, pub in self._imus:
             s = imu[key]
@@ -121,11 +129,3 @@ class PlantPublisher:
         m.buf[m.stamp_off:m.stamp_off + 8] = stamp
         m.values["effort"][:] = frame.end_stop_force
         self._stops_pub.publish(bytes(m.buf))
-        m = self._state
-        m.buf[m.stamp_off:m.stamp_off + 8] = stamp
-        pos, vel = m.values["position"], m.values["velocity"]
-        pos[:4] = frame.upper_z
-        pos[4:] = frame.lower_z
-        vel[:4] = frame.upper_v
-        vel[4:] = frame.lower_v
-        self.state_pub.publish(bytes(m.buf))

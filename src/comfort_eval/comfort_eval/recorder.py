@@ -14,7 +14,7 @@ Log time of a stored message (`log_time` parameter of the node):
 
 Progress (the back-pressure signal of architecture.md step 6) is the newest header stamp of
 the progress topic (`/cab/suspension/state`) handed to the bag writer, but never ahead of the
-newest stamp stored of the other per-step topics the plant publishes before the state (`gate`:
+newest stamp stored of the other per-step topics the plant publishes with the state (`gate`:
 /clock, the IMUs, applied force, end stops; each once it has delivered a message). Across
 subscriptions nothing orders delivery: when DDS drops a packet of one topic under load and
 repairs it only at the next heartbeat, that topic lags while the state moves on, and a plant

@@ -56,7 +56,7 @@ SIGKILL run `comfort_eval repair DIR`.
 """
 
 CONTROLLER_COMMAND = re.compile(r"^/cab/controllers/[^/]+/command$")
-# Published by the plant once per step, stamped t_k, before the state (architecture.md step 2).
+# Published by the plant once per step, stamped t_k, with the state (architecture.md step 2).
 PLANT_STEP_TOPICS = (names.CLOCK, *names.IMU_TOPICS, names.DAMPER_APPLIED, names.END_STOPS)
 # Publishers that exist before a lockstep plant starts (the plant needs them): the progress
 # publisher (which lets the plant start) waits for them, so that DDS discovery has matched
@@ -219,14 +219,16 @@ class BagRecorderNode(CabrigNode):
         self.sub_qos[topic] = profile
         store = self.recording.store
         ensure = self._ensure_topic
+        # progress can move with any of them: whichever of a step's messages is stored last
+        gate = topic == names.STATE or topic in PLANT_STEP_TOPICS
 
         def on_message(data, topic=topic):
             self._last_message = time.monotonic()
             if not self.recording.has_topic(topic):
                 ensure(topic)
             store(topic, data)
-            if topic == names.STATE:
-                self._on_state()
+            if gate:
+                self._maybe_publish_progress()
 
         self.subs[topic] = self.create_subscription(
             message_class(msgtype), topic, on_message, profile, raw=True
@@ -333,7 +335,7 @@ class BagRecorderNode(CabrigNode):
             self.get_logger().info(f"subscribed and matched; progress on {names.RECORDER_PROGRESS}")
 
     # -- progress and flushing ----------------------------------------------------------
-    def _on_state(self) -> None:
+    def _maybe_publish_progress(self) -> None:
         progress = self.recording.progress_ns
         every = self.params.values["progress_every"] * names.DT_NS
         if self._published_ns is None or progress - self._published_ns >= every:
