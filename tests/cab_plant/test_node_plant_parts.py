@@ -94,12 +94,12 @@ def test_imu_and_clock_templates_match_rosbags():
 def test_joint_reader_orders_and_classifies():
     r = JointReader(names.CORNERS, ("effort",))
     (got,) = r.read(joint_state(names.CORNERS, 0, effort=[1, 2, 3, 4]))
-    assert got.tolist() == [1, 2, 3, 4]
+    assert list(got) == [1, 2, 3, 4]
     (got,) = r.read(joint_state(["rr", "fl", "rl", "fr"], 0, effort=[4, 1, 3, 2]))
-    assert got.tolist() == [1, 2, 3, 4]
+    assert list(got) == [1, 2, 3, 4]
     two = JointReader(names.CORNERS, ("position", "velocity"))
     pos, vel = two.read(joint_state(["rr", "fl", "rl", "fr"], 0, [4, 1, 3, 2], [8, 5, 7, 6]))
-    assert pos.tolist() == [1, 2, 3, 4] and vel.tolist() == [5, 6, 7, 8]
+    assert list(pos) == [1, 2, 3, 4] and list(vel) == [5, 6, 7, 8]
     with pytest.raises(InvalidInput, match="velocity has 3 values"):
         two.read(joint_state(names.CORNERS, 0, [0] * 4, [0] * 3))
     cases = {
@@ -148,9 +148,9 @@ def test_parse_joint_state_reads_what_rclpy_and_rosbags_write(frame_id):
                 velocity=np.array(msg.velocity), effort=np.array(msg.effort))):
             got = parse_joint_state(raw)
             assert got.stamp_ns == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
-            assert got.name == list(msg.name)
+            assert got.name == tuple(msg.name)
             for f in ("position", "velocity", "effort"):
-                assert getattr(got, f).tolist() == list(getattr(msg, f))
+                assert getattr(got, f) == tuple(getattr(msg, f))
 
 
 def test_parse_joint_state_refuses_malformed_bytes():
@@ -175,7 +175,10 @@ def test_joint_state_parser_equals_parse_joint_state_on_a_stream():
              joint_state(names.CORNERS, 10, [1.0, 2, 3, 4]),
              joint_state(names.CORNERS, 11, [], [1.0, 2, 3, 4]),
              joint_state(names.CORNERS, 12, effort=[math.nan, 2, 3, 4]),
-             joint_state(names.CORNERS, 13, effort=[5.0, 6, 7, 8])]
+             joint_state(names.CORNERS, 13, effort=[5.0, 6, 7, 8]),
+             joint_state(names.CORNERS, 14, [1.0] * 4, [2.0] * 4),
+             joint_state(names.CORNERS, 15, [1.0] * 4, [], [3.0] * 4),  # same size and head
+             joint_state(names.CORNERS, 16, [1.0] * 4, [], [4.0] * 4)]
     for msg in msgs:
         raw = serialize_message(msg)
         want, got = parse_joint_state(raw), parse(raw)

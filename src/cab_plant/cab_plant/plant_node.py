@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from cab_plant.plant_node_cdr import JointStateData, JointStateParser, MalformedCdr
 from cab_plant.plant_node_io import InvalidInput, JointReader, PlantPublisher
 from cab_plant.plant_node_params import HELP, PARAMS, VEHICLE_PREFIXES, imu_covariance
-from cab_plant.plant_node_road import RoadBuffer
+from cab_plant.plant_node_road import RoadBuffer, road_input
 from cab_plant.truck import RoadInput, TruckModel
 from cabrig_common import diagnostics as dg
 from cabrig_common import names, qos
@@ -159,10 +159,11 @@ class PlantNode(CabrigNode):
     def _take_command(self, msg: JointStateData) -> None:
         """Validate a command: a valid one replaces the held command."""
         try:
-            (self._command,) = self._cmd_reader.read(msg)
+            (effort,) = self._cmd_reader.read(msg)
         except InvalidInput as exc:
             self._invalid_command(exc.reason, str(exc))
             return
+        self._command = np.array(effort)
         self._have_valid = True
         self._invalid_run = 0
         self._cmd_failsafe = False
@@ -240,7 +241,7 @@ class PlantNode(CabrigNode):
         if msg is None:
             return
         try:
-            angle = float(self._steer_reader.read(msg)[0][0])
+            angle = self._steer_reader.read(msg)[0][0]
         except InvalidInput as exc:
             self._road_rejected(names.STEERING, exc.reason, str(exc))
             return
@@ -341,7 +342,7 @@ class PlantNode(CabrigNode):
         if starved:
             self._starved(f"newest road sample is {now - self._rt_road_t:.4f} s old")
         else:
-            road1 = RoadInput(z=self._rt_posts[0], zdot=self._rt_posts[1], steering=self._rt_steer)
+            road1 = road_input(*self._rt_posts, self._rt_steer)
             self._road_back()
         stale = (self._cmd_stamp_ns is None
                  or time.time_ns() - self._cmd_stamp_ns > p["stale_after"] * 1e9)
@@ -433,8 +434,7 @@ class PlantNode(CabrigNode):
             if self.lockstep:
                 self._road0 = self._road.get(0)
             else:
-                self._road0 = RoadInput(z=self._rt_posts[0], zdot=self._rt_posts[1],
-                                        steering=self._rt_steer)
+                self._road0 = road_input(*self._rt_posts, self._rt_steer)
             self._phase = RUNNING
             self.diag.status(dg.OK, "running")
             self.get_logger().info("inputs present; running")

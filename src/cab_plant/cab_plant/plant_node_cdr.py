@@ -117,13 +117,41 @@ class MalformedCdr(ValueError):
 
 
 class JointStateData:
-    """The fields of a received JointState: stamp_ns, name (list), position, velocity, effort
-    (float arrays, views into the received bytes)."""
+    """The fields of a received JointState: stamp_ns, name, position, velocity, effort (tuples
+    of str and of float)."""
 
     __slots__ = ("stamp_ns", "name", "position", "velocity", "effort")
 
 
 _U32 = struct.Struct("<I")
+_FIELDS = ("position", "velocity", "effort")
+
+
+class _Layout:
+    """Where a JointState's parts lie, for reading the next message of that layout: size, the
+    head (frame id, names, position length: raw[12:head_end]), `lengths` (a Struct of the later
+    sequence lengths, and their values) and `values` (a Struct of stamp and values; `slices`
+    cut position, velocity and effort out of its result)."""
+
+    __slots__ = ("size", "head_end", "head", "lengths", "length_values", "values", "slices",
+                 "names")
+
+    def __init__(self, raw: bytes, head_end: int, later: list, fields: list, names: tuple):
+        self.size, self.head_end, self.head = len(raw), head_end, raw[12:head_end]
+        self.names = names
+        fmt, pos = "<", 0
+        for off, _ in later:
+            fmt, pos = fmt + f"{off - pos}xI", off + 4
+        self.lengths = struct.Struct(fmt)
+        self.length_values = tuple(n for _, n in later)
+        fmt, pos, i, slices = "<4xiI", 12, 2, []
+        for off, n in fields:
+            if n:
+                fmt, pos = fmt + f"{off - pos}x{n}d", off + 8 * n
+            slices.append(slice(i, i + n))
+            i += n
+        self.values = struct.Struct(fmt)
+        self.slices = tuple(slices)
 
 
 def parse_joint_state(raw: bytes) -> JointStateData:
@@ -132,10 +160,8 @@ def parse_joint_state(raw: bytes) -> JointStateData:
     return _decode(raw)[0]
 
 
-def _decode(raw: bytes) -> tuple[JointStateData, tuple]:
-    """parse_joint_state, and the message's layout for JointStateParser: (size, end of the
-    head, head bytes, [(offset, bytes)] of the later sequence lengths, [(field, offset, n)] of
-    the values), offsets into raw."""
+def _decode(raw: bytes) -> tuple[JointStateData, _Layout]:
+    """parse_joint_state, and the message's layout for JointStateParser."""
     if raw[:2] != b"\x00\x01":
         raise MalformedCdr(f"not little-endian CDR (encapsulation {raw[:2].hex()})")
     body = memoryview(raw)[4:]
@@ -155,43 +181,44 @@ def _decode(raw: bytes) -> tuple[JointStateData, tuple]:
             pos += 4 + n
         out = JointStateData()
         lengths, values = [], []
-        for field in ("position", "velocity", "effort"):
+        for field in _FIELDS:
             pos += -pos % 4
             (n,) = _U32.unpack_from(body, pos)
-            lengths.append(4 + pos)
+            lengths.append((4 + pos, n))
             pos += 4
             if n:
                 pos += -pos % 8
-            setattr(out, field, np.frombuffer(body, dtype="<f8", count=n, offset=pos))
-            values.append((field, 4 + pos, n))
+            setattr(out, field, struct.unpack_from(f"<{n}d", body, pos))
+            values.append((4 + pos, n))
             pos += 8 * n
     except (struct.error, ValueError, UnicodeDecodeError) as exc:
         raise MalformedCdr(f"not a JointState: {exc}") from exc
     out.stamp_ns = sec * 1_000_000_000 + nanosec
-    out.name = names
-    head_end = lengths[0] + 4      # frame id, names and the position length
-    later = [(i, bytes(raw[i:i + 4])) for i in lengths[1:]]
-    return out, (len(raw), head_end, bytes(raw[12:head_end]), later, values, tuple(names))
+    out.name = tuple(names)
+    head_end = lengths[0][0] + 4  # frame id, names and the position length
+    return out, _Layout(raw, head_end, lengths[1:], values, out.name)
 
 
 class JointStateParser:
     """parse_joint_state for one stream: a message with the layout of the previous one (same
-    size, frame id, names and sequence lengths, so only stamp and values differ) is read
-    without decoding the strings again; any other goes through parse_joint_state."""
+    size, frame id, names and sequence lengths, so only stamp and values differ) is read with
+    one struct unpack, without decoding the strings again; any other goes through
+    parse_joint_state."""
 
     def __init__(self):
         self._layout = None
 
     def __call__(self, raw: bytes) -> JointStateData:
         lay = self._layout
-        if (lay is not None and len(raw) == lay[0] and raw[:2] == b"\x00\x01"
-                and raw[12:lay[1]] == lay[2] and all(raw[i:i + 4] == b for i, b in lay[3])):
+        if (lay is not None and len(raw) == lay.size and raw[:2] == b"\x00\x01"
+                and raw[12:lay.head_end] == lay.head
+                and lay.lengths.unpack_from(raw) == lay.length_values):
+            v = lay.values.unpack_from(raw)
             out = JointStateData()
-            sec, nanosec = _STAMP.unpack_from(raw, 4)
-            out.stamp_ns = sec * 1_000_000_000 + nanosec
-            out.name = list(lay[5])
-            for field, off, n in lay[4]:
-                setattr(out, field, np.frombuffer(raw, dtype="<f8", count=n, offset=off))
+            out.stamp_ns = v[0] * 1_000_000_000 + v[1]
+            out.name = lay.names
+            pos, vel, eff = lay.slices
+            out.position, out.velocity, out.effort = v[pos], v[vel], v[eff]
             return out
         out, self._layout = _decode(raw)
         return out

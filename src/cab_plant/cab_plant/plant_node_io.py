@@ -4,7 +4,8 @@ The outgoing messages are CDR templates built once (plant_node_cdr) and publishe
 a step writes only stamps and values into them.
 """
 
-import numpy as np
+import math
+
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
@@ -34,23 +35,25 @@ class InvalidInput(ValueError):
 class JointReader:
     """Checks fields of incoming JointStates for a fixed list of joint names.
 
-    `read(msg)` returns one new float array per field in `fields`, ordered like `joint_names`,
+    `read(msg)` returns one sequence of floats per field in `fields` (the message's own, or a
+    tuple when reordered), ordered like `joint_names`,
     or raises InvalidInput with reason `unknown_names` (names missing, extra, unknown or
     repeated), `wrong_length` (not one value per name) or `not_finite` (NaN or inf). The names
     may come in any order; the usual case (exactly the expected order) takes the fast path.
     """
 
     def __init__(self, joint_names, fields: tuple[str, ...]):
-        self.names = list(joint_names)
+        self.names = tuple(joint_names)
         self._sorted = sorted(self.names)
         self.fields = fields
 
-    def read(self, msg) -> tuple[np.ndarray, ...]:
+    def read(self, msg) -> tuple[tuple[float, ...], ...]:
         got = msg.name
         order = None
         if got != self.names:
             if sorted(got) != self._sorted or len(set(got)) != len(got):
-                raise InvalidInput("unknown_names", f"joint names {list(got)} are not {self.names}")
+                raise InvalidInput("unknown_names",
+                                   f"joint names {list(got)} are not {list(self.names)}")
             order = [got.index(n) for n in self.names]
         out = []
         for field in self.fields:
@@ -59,13 +62,12 @@ class JointReader:
                 raise InvalidInput(
                     "wrong_length", f"{field} has {len(values)} values for {len(self.names)} names"
                 )
-            arr = np.array(values, dtype=float)
             if order is not None:
-                arr = arr[order]
-            if not np.isfinite(arr).all():
-                bad = [self.names[i] for i in np.flatnonzero(~np.isfinite(arr))]
+                values = tuple(values[i] for i in order)
+            if not all(map(math.isfinite, values)):
+                bad = [n for n, v in zip(self.names, values, strict=True) if not math.isfinite(v)]
                 raise InvalidInput("not_finite", f"{field} is not finite for {bad}")
-            out.append(arr)
+            out.append(values)
         return tuple(out)
 
 

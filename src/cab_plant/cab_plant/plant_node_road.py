@@ -10,11 +10,16 @@ from cab_plant.truck import RoadInput
 from cabrig_common.names import DT_NS
 
 
+def road_input(z, zdot, steering: float) -> RoadInput:
+    """The model's RoadInput of received values (float sequences; arrays for the model)."""
+    return RoadInput(z=np.array(z), zdot=np.array(zdot), steering=steering)
+
+
 class RoadBuffer:
-    """Posts (z, zdot of the four wheels) and steering angle by step index k."""
+    """Posts (z, zdot of the four wheels, as received) and steering angle by step index k."""
 
     def __init__(self):
-        self._posts: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._posts: dict[int, tuple] = {}
         self._steering: dict[int, float] = {}
 
     @staticmethod
@@ -23,7 +28,7 @@ class RoadBuffer:
         k, rest = divmod(stamp_ns, DT_NS)
         return k if rest == 0 and k >= 0 else None
 
-    def add_posts(self, k: int, z: np.ndarray, zdot: np.ndarray) -> None:
+    def add_posts(self, k: int, z, zdot) -> None:
         self._posts[k] = (z, zdot)
 
     def add_steering(self, k: int, angle: float) -> None:
@@ -40,8 +45,7 @@ class RoadBuffer:
         """The road input at step k, or None while a part of it is missing."""
         if not self.has(k):
             return None
-        z, zdot = self._posts[k]
-        return RoadInput(z=z, zdot=zdot, steering=self._steering[k])
+        return road_input(*self._posts[k], self._steering[k])
 
     def discard(self, k: int) -> None:
         """Forget the samples of step k (used; the node refuses samples older than its step)."""
