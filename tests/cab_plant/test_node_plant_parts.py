@@ -49,10 +49,10 @@ def test_joint_state_template_matches_rosbags_and_rclpy(fields):
     rng = np.random.default_rng(1)
     want = {f: rng.normal(size=len(joints)) if f in fields else np.zeros(0)
             for f in ("position", "velocity", "effort")}
-    m.buf[m.stamp_off:m.stamp_off + 8] = stamp_bytes(STAMP)
+    m.parts[m.stamp] = stamp_bytes(STAMP)
     for f in fields:
-        m.values[f][:] = want[f]
-    raw = bytes(m.buf)
+        m.parts[m.values[f]] = want[f].tobytes()
+    raw = m.data()
     ref = _rosbags_bytes("sensor_msgs/msg/JointState", header=_header("cab_suspension"),
                          name=list(joints), **want)
     assert raw == ref
@@ -67,10 +67,10 @@ def test_imu_and_clock_templates_match_rosbags():
     cov = {"orientation": np.eye(3).ravel() * 1e-6, "angular_velocity": np.eye(3).ravel() * 2e-6,
            "linear_acceleration": np.eye(3).ravel() * 3e-4}
     m = ImuCdr("cab_imu_b_pillar", cov)
-    m.buf[m.stamp_off:m.stamp_off + 8] = stamp_bytes(STAMP)
-    m.orientation[:] = [0.1, -0.2, 0.3, math.sqrt(1 - 0.14)]
-    m.angular_velocity[:] = [1.0, 2.0, 3.0]
-    m.linear_acceleration[:] = [-4.0, 5.0, 9.81]
+    m.parts[m.stamp] = stamp_bytes(STAMP)
+    m.parts[m.orientation] = struct.pack("<4d", 0.1, -0.2, 0.3, math.sqrt(1 - 0.14))
+    m.parts[m.angular_velocity] = struct.pack("<3d", 1.0, 2.0, 3.0)
+    m.parts[m.linear_acceleration] = struct.pack("<3d", -4.0, 5.0, 9.81)
     V3, Q = TS.types["geometry_msgs/msg/Vector3"], TS.types["geometry_msgs/msg/Quaternion"]
     ref = _rosbags_bytes(
         "sensor_msgs/msg/Imu", header=_header("cab_imu_b_pillar"),
@@ -80,15 +80,18 @@ def test_imu_and_clock_templates_match_rosbags():
         angular_velocity_covariance=cov["angular_velocity"],
         linear_acceleration=V3(x=-4.0, y=5.0, z=9.81),
         linear_acceleration_covariance=cov["linear_acceleration"])
-    assert bytes(m.buf) == ref
-    msg = deserialize_message(bytes(m.buf), Imu)
+    assert m.data() == ref
+    msg = deserialize_message(m.data(), Imu)
     assert msg.linear_acceleration.z == 9.81 and msg.orientation.y == -0.2
     c = ClockCdr()
-    c.buf[c.stamp_off:c.stamp_off + 8] = stamp_bytes(STAMP)
+    c.parts[c.stamp] = stamp_bytes(STAMP)
     Time = TS.types["builtin_interfaces/msg/Time"]
-    assert bytes(c.buf) == _rosbags_bytes("rosgraph_msgs/msg/Clock",
-                                          clock=Time(sec=12, nanosec=502_500_000))
-    assert deserialize_message(bytes(c.buf), Clock).clock.sec == 12
+    assert c.data() == _rosbags_bytes("rosgraph_msgs/msg/Clock",
+                                      clock=Time(sec=12, nanosec=502_500_000))
+    assert deserialize_message(c.data(), Clock).clock.sec == 12
+    m.parts[m.orientation] = struct.pack("<3d", 0.1, -0.2, 0.3)  # one value short
+    with pytest.raises(ValueError, match="wrong length"):
+        m.data()
 
 
 def test_joint_reader_orders_and_classifies():

@@ -1,12 +1,13 @@
-"""Outgoing messages of plant_node as CDR byte templates, updated in place, published raw.
+"""Outgoing messages of plant_node as CDR byte templates, published raw; incoming JointStates.
 
 Publishing a message object costs rclpy a Python-to-C conversion per field (about 20-30 us per
 message here); publishing its serialized bytes (`Publisher.publish(bytes)`) about half. The
 plant's messages have a fixed layout (fixed joint names and frame ids), so each is serialized
-once into a template (plain little-endian CDR, XCDR1, as Fast DDS puts it on the wire) and each
-step only its stamp and values are written, through NumPy views into the template.
-`rclpy.serialization.serialize_message` is not used for the templates: it appends padding that
-strict readers (rosbags) reject in a recording.
+once into a template (plain little-endian CDR, XCDR1, as Fast DDS puts it on the wire), kept
+as a list of byte strings; each step replaces only the stamp's and the values' strings (the
+`tobytes()` of the model's float64 arrays, cheaper than writing into NumPy views) and joins
+them. `rclpy.serialization.serialize_message` is not used for the templates: it appends
+padding that strict readers (rosbags) reject in a recording.
 """
 
 import struct
@@ -19,13 +20,20 @@ _STAMP = struct.Struct("<iI")  # builtin_interfaces/Time: int32 sec, uint32 nano
 
 class CdrTemplate:
     """A serialized message being written: alignment is relative to the end of the 4-byte
-    encapsulation header, as in CDR; `doubles(n)` reserves n float64 and returns their offset."""
+    encapsulation header, as in CDR. `stamp()` and `doubles(n)` reserve the parts written per
+    message and return their index in the finished `parts`."""
 
     def __init__(self):
         self.buf = bytearray(_ENCAPSULATION)
+        self._cuts = []  # (offset, size) of the reserved parts
 
     def _align(self, n: int) -> None:
         self.buf += bytes(-(len(self.buf) - 4) % n)
+
+    def _reserve(self, size: int) -> int:
+        self._cuts.append((len(self.buf), size))
+        self.buf += bytes(size)
+        return 2 * len(self._cuts) - 1
 
     def u32(self, v: int) -> None:
         self._align(4)
@@ -36,80 +44,100 @@ class CdrTemplate:
         self.u32(len(data))
         self.buf += data
 
-    def header(self, frame_id: str) -> int:
-        """std_msgs/Header with a zero stamp; returns the stamp's offset."""
+    def stamp(self) -> int:
+        """builtin_interfaces/Time."""
         self._align(4)
-        off = len(self.buf)
-        self.buf += _STAMP.pack(0, 0)
+        return self._reserve(8)
+
+    def header(self, frame_id: str) -> int:
+        """std_msgs/Header; returns its stamp's index."""
+        index = self.stamp()
         self.string(frame_id)
-        return off
+        return index
 
     def doubles(self, n: int) -> int:
         self._align(8)
-        off = len(self.buf)
-        self.buf += bytes(8 * n)
-        return off
+        return self._reserve(8 * n)
 
     def double_seq(self, n: int) -> int | None:
-        """A float64[] of n zeros (its length first); the values' offset, None when empty."""
+        """A float64[] of n values (its length first); the values' index, None when empty."""
         self.u32(n)
         return self.doubles(n) if n else None
 
-    def view(self, off: int, n: int) -> np.ndarray:
-        """A writable float64 view of n values at `off` (only once the template is complete)."""
-        return np.frombuffer(self.buf, dtype=np.float64, count=n, offset=off)
+    def parts(self) -> list[bytes]:
+        """The finished template as byte strings, the reserved parts (zeros) at their indices."""
+        out, pos = [], 0
+        for off, size in self._cuts:
+            out += [bytes(self.buf[pos:off]), bytes(self.buf[off:off + size])]
+            pos = off + size
+        return out + [bytes(self.buf[pos:])]
+
+
+class CdrMessage:
+    """A message of fixed layout: `parts`, of which the step replaces those at the indices its
+    subclass names (`stamp`, values) with bytes of the same size; `data()` joins them and
+    checks the size (an array of the wrong length or type would break the layout)."""
+
+    def __init__(self, template: CdrTemplate):
+        self.parts = template.parts()
+        self.size = len(template.buf)
+
+    def data(self) -> bytes:
+        out = b"".join(self.parts)
+        if len(out) != self.size:
+            raise ValueError(f"{type(self).__name__}: {len(out)} bytes, the layout has "
+                             f"{self.size} (values of the wrong length or type)")
+        return out
 
 
 def stamp_bytes(stamp_ns: int) -> bytes:
-    """builtin_interfaces/Time of `stamp_ns` as its 8 CDR bytes (to write at a stamp offset)."""
+    """builtin_interfaces/Time of `stamp_ns` as its 8 CDR bytes (the stamp part)."""
     return _STAMP.pack(*divmod(stamp_ns, 1_000_000_000))
 
 
-class JointStateCdr:
+class JointStateCdr(CdrMessage):
     """sensor_msgs/JointState with fixed names; `fields` name the float64[] fields carrying one
-    value per joint (views in `.values[field]`), the others are empty."""
+    value per joint (part index in `.values[field]`), the others are empty."""
 
     def __init__(self, frame_id: str, joint_names, fields):
         t = CdrTemplate()
-        self.stamp_off = t.header(frame_id)
+        self.stamp = t.header(frame_id)
         t.u32(len(joint_names))
         for n in joint_names:
             t.string(n)
-        offs = {f: t.double_seq(len(joint_names) if f in fields else 0)
-                for f in ("position", "velocity", "effort")}
-        self.buf = t.buf
-        self.values = {f: t.view(off, len(joint_names)) for f, off in offs.items() if off}
+        index = {f: t.double_seq(len(joint_names) if f in fields else 0)
+                 for f in ("position", "velocity", "effort")}
+        super().__init__(t)
+        self.values = {f: i for f, i in index.items() if i is not None}
 
 
-class ImuCdr:
-    """sensor_msgs/Imu with a fixed frame id and covariances; views `orientation` (x y z w),
-    `angular_velocity` and `linear_acceleration`."""
+class ImuCdr(CdrMessage):
+    """sensor_msgs/Imu with a fixed frame id and covariances; part indices `orientation`
+    (x y z w), `angular_velocity` and `linear_acceleration`."""
 
     def __init__(self, frame_id: str, covariance: dict):
         t = CdrTemplate()
-        self.stamp_off = t.header(frame_id)
-        offs = {}
+        self.stamp = t.header(frame_id)
+        index = {}
         for field, n in (("orientation", 4), ("angular_velocity", 3), ("linear_acceleration", 3)):
-            offs[field] = (t.doubles(n), n)
-            offs[field + "_covariance"] = (t.doubles(9), 9)
-        self.buf = t.buf
-        views = {f: t.view(off, n) for f, (off, n) in offs.items()}
+            index[field] = t.doubles(n)
+            index[field + "_covariance"] = t.doubles(9)
+        super().__init__(t)
         for f in ("orientation", "angular_velocity", "linear_acceleration"):
-            views[f + "_covariance"][:] = np.asarray(covariance[f], dtype=float).ravel()
-        self.orientation = views["orientation"]
-        self.angular_velocity = views["angular_velocity"]
-        self.linear_acceleration = views["linear_acceleration"]
+            cov = np.asarray(covariance[f], dtype="<f8").ravel()
+            self.parts[index[f + "_covariance"]] = cov.tobytes()
+        self.orientation = index["orientation"]
+        self.angular_velocity = index["angular_velocity"]
+        self.linear_acceleration = index["linear_acceleration"]
 
 
-class ClockCdr:
+class ClockCdr(CdrMessage):
     """rosgraph_msgs/Clock."""
 
     def __init__(self):
         t = CdrTemplate()
-        t._align(4)
-        self.stamp_off = len(t.buf)
-        t.buf += _STAMP.pack(0, 0)
-        self.buf = t.buf
+        self.stamp = t.stamp()
+        super().__init__(t)
 
 
 class MalformedCdr(ValueError):

@@ -102,32 +102,31 @@ class PlantPublisher:
         stamp = stamp_bytes(stamp_ns)
         if self._clock is not None:
             m = self._clock_msg
-            m.buf[m.stamp_off:m.stamp_off + 8] = stamp
-            self._clock.publish(bytes(m.buf))
+            m.parts[m.stamp] = stamp
+            self._clock.publish(m.data())
         m = self._state
-        m.buf[m.stamp_off:m.stamp_off + 8] = stamp
-        pos, vel = m.values["position"], m.values["velocity"]
-        pos[:4] = frame.upper_z
-        pos[4:] = frame.lower_z
-        vel[:4] = frame.upper_v
-        vel[4:] = frame.lower_v
-        self.state_pub.publish(bytes(m.buf))
+        p, i = m.parts, m.values
+        p[m.stamp] = stamp
+        p[i["position"]] = frame.upper_z.tobytes() + frame.lower_z.tobytes()
+        p[i["velocity"]] = frame.upper_v.tobytes() + frame.lower_v.tobytes()
+        self.state_pub.publish(m.data())
         imu = frame.imu
         for key, m, pub in self._imus:
             s = imu[key]
-            m.buf[m.stamp_off:m.stamp_off + 8] = stamp
-            m.orientation[:] = s.orientation
-            m.angular_velocity[:] = s.angular_velocity
-            m.linear_acceleration[:] = s.linear_acceleration
-            pub.publish(bytes(m.buf))
+            p = m.parts
+            p[m.stamp] = stamp
+            p[m.orientation] = s.orientation.tobytes()
+            p[m.angular_velocity] = s.angular_velocity.tobytes()
+            p[m.linear_acceleration] = s.linear_acceleration.tobytes()
+            pub.publish(m.data())
         m = self._applied
-        m.buf[m.stamp_off:m.stamp_off + 8] = stamp
-        v = m.values
-        v["position"][:] = frame.stroke
-        v["velocity"][:] = frame.rel_v
-        v["effort"][:] = frame.damper_force
-        self._applied_pub.publish(bytes(m.buf))
+        p, i = m.parts, m.values
+        p[m.stamp] = stamp
+        p[i["position"]] = frame.stroke.tobytes()
+        p[i["velocity"]] = frame.rel_v.tobytes()
+        p[i["effort"]] = frame.damper_force.tobytes()
+        self._applied_pub.publish(m.data())
         m = self._stops
-        m.buf[m.stamp_off:m.stamp_off + 8] = stamp
-        m.values["effort"][:] = frame.end_stop_force
-        self._stops_pub.publish(bytes(m.buf))
+        m.parts[m.stamp] = stamp
+        m.parts[m.values["effort"]] = frame.end_stop_force.tobytes()
+        self._stops_pub.publish(m.data())
