@@ -49,10 +49,10 @@ def test_joint_state_template_matches_rosbags_and_rclpy(fields):
     rng = np.random.default_rng(1)
     want = {f: rng.normal(size=len(joints)) if f in fields else np.zeros(0)
             for f in ("position", "velocity", "effort")}
-    m.buf[m.stamp_off:m.stamp_off + 8] = stamp_bytes(STAMP)
+    m.parts[m.stamp] = stamp_bytes(STAMP)
     for f in fields:
-        m.values[f][:] = want[f]
-    raw = bytes(m.buf)
+        m.parts[m.values[f]] = want[f].tobytes()
+    raw = m.data()
     ref = _rosbags_bytes("sensor_msgs/msg/JointState", header=_header("cab_suspension"),
                          name=list(joints), **want)
     assert raw == ref
@@ -67,10 +67,10 @@ def test_imu_and_clock_templates_match_rosbags():
     cov = {"orientation": np.eye(3).ravel() * 1e-6, "angular_velocity": np.eye(3).ravel() * 2e-6,
            "linear_acceleration": np.eye(3).ravel() * 3e-4}
     m = ImuCdr("cab_imu_b_pillar", cov)
-    m.buf[m.stamp_off:m.stamp_off + 8] = stamp_bytes(STAMP)
-    m.orientation[:] = [0.1, -0.2, 0.3, math.sqrt(1 - 0.14)]
-    m.angular_velocity[:] = [1.0, 2.0, 3.0]
-    m.linear_acceleration[:] = [-4.0, 5.0, 9.81]
+    m.parts[m.stamp] = stamp_bytes(STAMP)
+    m.parts[m.orientation] = struct.pack("<4d", 0.1, -0.2, 0.3, math.sqrt(1 - 0.14))
+    m.parts[m.angular_velocity] = struct.pack("<3d", 1.0, 2.0, 3.0)
+    m.parts[m.linear_acceleration] = struct.pack("<3d", -4.0, 5.0, 9.81)
     V3, Q = TS.types["geometry_msgs/msg/Vector3"], TS.types["geometry_msgs/msg/Quaternion"]
     ref = _rosbags_bytes(
         "sensor_msgs/msg/Imu", header=_header("cab_imu_b_pillar"),
@@ -80,26 +80,29 @@ def test_imu_and_clock_templates_match_rosbags():
         angular_velocity_covariance=cov["angular_velocity"],
         linear_acceleration=V3(x=-4.0, y=5.0, z=9.81),
         linear_acceleration_covariance=cov["linear_acceleration"])
-    assert bytes(m.buf) == ref
-    msg = deserialize_message(bytes(m.buf), Imu)
+    assert m.data() == ref
+    msg = deserialize_message(m.data(), Imu)
     assert msg.linear_acceleration.z == 9.81 and msg.orientation.y == -0.2
     c = ClockCdr()
-    c.buf[c.stamp_off:c.stamp_off + 8] = stamp_bytes(STAMP)
+    c.parts[c.stamp] = stamp_bytes(STAMP)
     Time = TS.types["builtin_interfaces/msg/Time"]
-    assert bytes(c.buf) == _rosbags_bytes("rosgraph_msgs/msg/Clock",
-                                          clock=Time(sec=12, nanosec=502_500_000))
-    assert deserialize_message(bytes(c.buf), Clock).clock.sec == 12
+    assert c.data() == _rosbags_bytes("rosgraph_msgs/msg/Clock",
+                                      clock=Time(sec=12, nanosec=502_500_000))
+    assert deserialize_message(c.data(), Clock).clock.sec == 12
+    m.parts[m.orientation] = struct.pack("<3d", 0.1, -0.2, 0.3)  # one value short
+    with pytest.raises(ValueError, match="wrong length"):
+        m.data()
 
 
 def test_joint_reader_orders_and_classifies():
     r = JointReader(names.CORNERS, ("effort",))
     (got,) = r.read(joint_state(names.CORNERS, 0, effort=[1, 2, 3, 4]))
-    assert got.tolist() == [1, 2, 3, 4]
+    assert list(got) == [1, 2, 3, 4]
     (got,) = r.read(joint_state(["rr", "fl", "rl", "fr"], 0, effort=[4, 1, 3, 2]))
-    assert got.tolist() == [1, 2, 3, 4]
+    assert list(got) == [1, 2, 3, 4]
     two = JointReader(names.CORNERS, ("position", "velocity"))
     pos, vel = two.read(joint_state(["rr", "fl", "rl", "fr"], 0, [4, 1, 3, 2], [8, 5, 7, 6]))
-    assert pos.tolist() == [1, 2, 3, 4] and vel.tolist() == [5, 6, 7, 8]
+    assert list(pos) == [1, 2, 3, 4] and list(vel) == [5, 6, 7, 8]
     with pytest.raises(InvalidInput, match="velocity has 3 values"):
         two.read(joint_state(names.CORNERS, 0, [0] * 4, [0] * 3))
     cases = {
@@ -148,9 +151,9 @@ def test_parse_joint_state_reads_what_rclpy_and_rosbags_write(frame_id):
                 velocity=np.array(msg.velocity), effort=np.array(msg.effort))):
             got = parse_joint_state(raw)
             assert got.stamp_ns == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
-            assert got.name == list(msg.name)
+            assert got.name == tuple(msg.name)
             for f in ("position", "velocity", "effort"):
-                assert getattr(got, f).tolist() == list(getattr(msg, f))
+                assert getattr(got, f) == tuple(getattr(msg, f))
 
 
 def test_parse_joint_state_refuses_malformed_bytes():
@@ -175,7 +178,10 @@ def test_joint_state_parser_equals_parse_joint_state_on_a_stream():
              joint_state(names.CORNERS, 10, [1.0, 2, 3, 4]),
              joint_state(names.CORNERS, 11, [], [1.0, 2, 3, 4]),
              joint_state(names.CORNERS, 12, effort=[math.nan, 2, 3, 4]),
-             joint_state(names.CORNERS, 13, effort=[5.0, 6, 7, 8])]
+             joint_state(names.CORNERS, 13, effort=[5.0, 6, 7, 8]),
+             joint_state(names.CORNERS, 14, [1.0] * 4, [2.0] * 4),
+             joint_state(names.CORNERS, 15, [1.0] * 4, [], [3.0] * 4),  # same size and head
+             joint_state(names.CORNERS, 16, [1.0] * 4, [], [4.0] * 4)]
     for msg in msgs:
         raw = serialize_message(msg)
         want, got = parse_joint_state(raw), parse(raw)

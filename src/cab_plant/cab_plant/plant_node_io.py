@@ -4,7 +4,8 @@ The outgoing messages are CDR templates built once (plant_node_cdr) and publishe
 a step writes only stamps and values into them.
 """
 
-import numpy as np
+import math
+
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
@@ -34,23 +35,25 @@ class InvalidInput(ValueError):
 class JointReader:
     """Checks fields of incoming JointStates for a fixed list of joint names.
 
-    `read(msg)` returns one new float array per field in `fields`, ordered like `joint_names`,
+    `read(msg)` returns one sequence of floats per field in `fields` (the message's own, or a
+    tuple when reordered), ordered like `joint_names`,
     or raises InvalidInput with reason `unknown_names` (names missing, extra, unknown or
     repeated), `wrong_length` (not one value per name) or `not_finite` (NaN or inf). The names
     may come in any order; the usual case (exactly the expected order) takes the fast path.
     """
 
     def __init__(self, joint_names, fields: tuple[str, ...]):
-        self.names = list(joint_names)
+        self.names = tuple(joint_names)
         self._sorted = sorted(self.names)
         self.fields = fields
 
-    def read(self, msg) -> tuple[np.ndarray, ...]:
+    def read(self, msg) -> tuple[tuple[float, ...], ...]:
         got = msg.name
         order = None
         if got != self.names:
             if sorted(got) != self._sorted or len(set(got)) != len(got):
-                raise InvalidInput("unknown_names", f"joint names {list(got)} are not {self.names}")
+                raise InvalidInput("unknown_names",
+                                   f"joint names {list(got)} are not {list(self.names)}")
             order = [got.index(n) for n in self.names]
         out = []
         for field in self.fields:
@@ -59,20 +62,19 @@ class JointReader:
                 raise InvalidInput(
                     "wrong_length", f"{field} has {len(values)} values for {len(self.names)} names"
                 )
-            arr = np.array(values, dtype=float)
             if order is not None:
-                arr = arr[order]
-            if not np.isfinite(arr).all():
-                bad = [self.names[i] for i in np.flatnonzero(~np.isfinite(arr))]
+                values = tuple(values[i] for i in order)
+            if not all(map(math.isfinite, values)):
+                bad = [n for n, v in zip(self.names, values, strict=True) if not math.isfinite(v)]
                 raise InvalidInput("not_finite", f"{field} is not finite for {bad}")
-            out.append(arr)
+            out.append(values)
         return tuple(out)
 
 
 class PlantPublisher:
-    """Publishes one step of the plant (a SensorFrame) in the order of the lockstep protocol:
-    `/clock` (lockstep only), the five IMUs, `/cab/damper/applied`, `/cab/end_stops`, and last
-    `/cab/suspension/state`, all with the same stamp.
+    """Publishes one step of the plant (a SensorFrame), all with the same stamp: `/clock`
+    (lockstep only), `/cab/suspension/state` (early, so that the controllers' answer overlaps
+    the rest), the five IMUs, `/cab/damper/applied` and `/cab/end_stops`.
 
     `imu_covariance` maps each model IMU key to {"orientation", "angular_velocity",
     "linear_acceleration": 9 values, row-major 3x3}.
@@ -100,32 +102,31 @@ class PlantPublisher:
         stamp = stamp_bytes(stamp_ns)
         if self._clock is not None:
             m = self._clock_msg
-            m.buf[m.stamp_off:m.stamp_off + 8] = stamp
-            self._clock.publish(bytes(m.buf))
+            m.parts[m.stamp] = stamp
+            self._clock.publish(m.data())
+        m = self._state
+        p, i = m.parts, m.values
+        p[m.stamp] = stamp
+        p[i["position"]] = frame.upper_z.tobytes() + frame.lower_z.tobytes()
+        p[i["velocity"]] = frame.upper_v.tobytes() + frame.lower_v.tobytes()
+        self.state_pub.publish(m.data())
         imu = frame.imu
         for key, m, pub in self._imus:
             s = imu[key]
-            m.buf[m.stamp_off:m.stamp_off + 8] = stamp
-            m.orientation[:] = s.orientation
-            m.angular_velocity[:] = s.angular_velocity
-            m.linear_acceleration[:] = s.linear_acceleration
-            pub.publish(bytes(m.buf))
+            p = m.parts
+            p[m.stamp] = stamp
+            p[m.orientation] = s.orientation.tobytes()
+            p[m.angular_velocity] = s.angular_velocity.tobytes()
+            p[m.linear_acceleration] = s.linear_acceleration.tobytes()
+            pub.publish(m.data())
         m = self._applied
-        m.buf[m.stamp_off:m.stamp_off + 8] = stamp
-        v = m.values
-        v["position"][:] = frame.stroke
-        v["velocity"][:] = frame.rel_v
-        v["effort"][:] = frame.damper_force
-        self._applied_pub.publish(bytes(m.buf))
+        p, i = m.parts, m.values
+        p[m.stamp] = stamp
+        p[i["position"]] = frame.stroke.tobytes()
+        p[i["velocity"]] = frame.rel_v.tobytes()
+        p[i["effort"]] = frame.damper_force.tobytes()
+        self._applied_pub.publish(m.data())
         m = self._stops
-        m.buf[m.stamp_off:m.stamp_off + 8] = stamp
-        m.values["effort"][:] = frame.end_stop_force
-        self._stops_pub.publish(bytes(m.buf))
-        m = self._state
-        m.buf[m.stamp_off:m.stamp_off + 8] = stamp
-        pos, vel = m.values["position"], m.values["velocity"]
-        pos[:4] = frame.upper_z
-        pos[4:] = frame.lower_z
-        vel[:4] = frame.upper_v
-        vel[4:] = frame.lower_v
-        self.state_pub.publish(bytes(m.buf))
+        m.parts[m.stamp] = stamp
+        m.parts[m.values["effort"]] = frame.end_stop_force.tobytes()
+        self._stops_pub.publish(m.data())
