@@ -16,6 +16,7 @@ import argparse
 import json
 import math
 import os
+import struct
 import subprocess
 import sys
 import time
@@ -28,18 +29,22 @@ def _echo_node():
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
+    from cab_plant.plant_node_cdr import JointStateCdr
     from cabrig_common import names, qos
-    from cabrig_common.msgs import joint_state
     from cabrig_common.node_runner import CabrigNode
 
     class Echo(CabrigNode):
-        """Answers each state with a zero command stamped like it; keeps timing figures."""
+        """Answers each state with a zero command stamped like it (the state's stamp bytes
+        copied into a serialized command: the echo costs the round trip as little as it can);
+        keeps timing figures."""
 
         def __init__(self):
             super().__init__("bench_echo")
-            self.cmd = joint_state(names.CORNERS, 0, effort=[0.0] * 4)
+            self.cmd = JointStateCdr("", names.CORNERS, ("effort",))
+            self.cmd.parts[self.cmd.values["effort"]] = bytes(32)
             self.pub = self.create_publisher(JointState, names.DAMPER_COMMAND, qos.STREAM)
-            self.create_subscription(JointState, names.STATE, self.on_state, qos.STREAM)
+            self.create_subscription(JointState, names.STATE, self.on_state, qos.STREAM,
+                                     raw=True)
             self.create_subscription(DiagnosticArray, names.DIAGNOSTICS, self.on_diag, qos.EVENTS)
             self.n, self.first, self.last = 0, None, None
             self.cpu_us = []  # the plant's CPU time per step, once a second
@@ -50,9 +55,9 @@ def _echo_node():
                 if st.name == "plant_node" and "cpu_us_per_step" in values:
                     self.cpu_us.append(float(values["cpu_us_per_step"]))
 
-        def on_state(self, msg):
-            self.cmd.header.stamp = msg.header.stamp
-            self.pub.publish(self.cmd)
+        def on_state(self, raw):
+            self.cmd.parts[self.cmd.stamp] = raw[4:12]   # header.stamp of the state
+            self.pub.publish(self.cmd.data())
             now = time.perf_counter()
             self.first = self.first or now
             self.last = now
@@ -72,29 +77,37 @@ def _road_node():
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
+    from cab_plant.plant_node_cdr import JointStateCdr, stamp_bytes
     from cabrig_common import names, qos
-    from cabrig_common.msgs import joint_state, to_ns
     from cabrig_common.node_runner import CabrigNode
 
     class Road(CabrigNode):
-        """A 1.5 Hz, 10 mm sine on the left posts, LOOKAHEAD steps ahead of /clock."""
+        """A 1.5 Hz, 10 mm sine on the left posts, LOOKAHEAD steps ahead of /clock (serialized
+        messages, as cheap as the echo)."""
 
         def __init__(self):
             super().__init__("bench_road")
             self.posts = self.create_publisher(JointState, names.ROAD_POSTS, qos.STREAM)
             self.steer = self.create_publisher(JointState, names.STEERING, qos.STREAM)
-            self.create_subscription(Clock, names.CLOCK, self.on_clock, qos.STREAM)
+            self.posts_msg = JointStateCdr("", names.POST_NAMES, ("position", "velocity"))
+            self.steer_msg = JointStateCdr("", names.STEERING_NAMES, ("position",))
+            self.steer_msg.parts[self.steer_msg.values["position"]] = struct.pack("<d", 0.0)
+            self.create_subscription(Clock, names.CLOCK, self.on_clock, qos.STREAM, raw=True)
             self.sent = -1
             self.create_timer(0.05, self.on_match)
 
         def send_until(self, k_last):
             w = 2 * math.pi * 1.5
+            posts, steer = self.posts_msg, self.steer_msg
             for k in range(self.sent + 1, k_last + 1):
                 t = k * names.DT
-                z = [0.01 * math.sin(w * t), 0.0, 0.01 * math.sin(w * t), 0.0]
-                zd = [0.01 * w * math.cos(w * t), 0.0, 0.01 * w * math.cos(w * t), 0.0]
-                self.posts.publish(joint_state(names.POST_NAMES, k * names.DT_NS, z, zd))
-                self.steer.publish(joint_state(names.STEERING_NAMES, k * names.DT_NS, [0.0]))
+                z, zd = 0.01 * math.sin(w * t), 0.01 * w * math.cos(w * t)
+                stamp = stamp_bytes(k * names.DT_NS)
+                posts.parts[posts.stamp] = steer.parts[steer.stamp] = stamp
+                posts.parts[posts.values["position"]] = struct.pack("<4d", z, 0.0, z, 0.0)
+                posts.parts[posts.values["velocity"]] = struct.pack("<4d", zd, 0.0, zd, 0.0)
+                self.posts.publish(posts.data())
+                self.steer.publish(steer.data())
             self.sent = max(self.sent, k_last)
 
         def on_match(self):
@@ -102,8 +115,9 @@ def _road_node():
                     and self.steer.get_subscription_count() > 0):
                 self.send_until(LOOKAHEAD)
 
-        def on_clock(self, msg):
-            self.send_until(to_ns(msg.clock) // names.DT_NS + LOOKAHEAD)
+        def on_clock(self, raw):
+            sec, nanosec = struct.unpack_from("<iI", raw, 4)
+            self.send_until((sec * 1_000_000_000 + nanosec) // names.DT_NS + LOOKAHEAD)
 
     return Road()
 
@@ -152,12 +166,18 @@ def main() -> int:
                               "-p", f"duration:={args.duration}",
                               "-p", f"hardware_front:={args.hardware}", "-p", "end_grace:=0.2"],
                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    log, _ = plant.communicate(timeout=600)
-    wall = time.perf_counter() - t0
-    for p in (echo, road):
-        p.send_signal(2)  # SIGINT: clean exit, the echo prints its figures
-    out, _ = echo.communicate(timeout=30)
-    road.wait(30)
+    try:
+        log, _ = plant.communicate(timeout=600)
+        wall = time.perf_counter() - t0
+        for p in (echo, road):
+            p.send_signal(2)  # SIGINT: clean exit, the echo prints its figures
+        out, _ = echo.communicate(timeout=30)
+        road.wait(30)
+    finally:
+        for p in (plant, echo, road):   # only our own children, by PID
+            if p.poll() is None:
+                p.kill()
+                p.wait()
     if plant.returncode != 0:
         print(log)
         print(f"plant_node exited {plant.returncode}")
