@@ -55,7 +55,14 @@ class PlantNode(CabrigNode):
             )
         except (ValueError, KeyError, TypeError) as exc:
             raise ConfigError(f"the truck model refuses this configuration: {exc}") from exc
+        # load the model's compiled kernels now (on an installation that has never run them:
+        # compile them, ~30 s), not in the first step
+        t0 = time.monotonic()
+        still = RoadInput(np.zeros(4), np.zeros(4), 0.0)
+        self.model.step(np.zeros(4), still, still)
+        self.model.sensors()
         self.model.reset()
+        self.get_logger().info(f"model kernels ready in {time.monotonic() - t0:.1f} s")
         self.lockstep = p["mode"] == "lockstep"
         self.diag = dg.Diagnostics(self)
         cov = imu_covariance(p["sensor_noise"])
