@@ -61,8 +61,9 @@ def test_switch_at_the_right_sim_time(ros_domain, tmp_path):
     assert [a for _, a in active][0] == "passive"
     selects = [m.data for _, _, m in reader.messages(["/cab/controller/select"])]
     assert any(s.startswith("skyhook_active_c20") for s in selects), selects  # request recorded
-    switched_at = active[-1][0] * 1e-9  # log time = sim time in lockstep
-    assert 1.0 - 0.01 <= switched_at <= 1.0 + 0.05
+    # log time = the recorder's sim time on receipt, at most its 40-step lead behind the plant
+    switched_at = active[-1][0] * 1e-9
+    assert 1.0 - 0.01 <= switched_at <= 1.0 + 0.11
     cmds = {}
     topics = ["/cab/damper/command", "/cab/controllers/passive/command",
               "/cab/controllers/skyhook_active_c20/command"]
@@ -75,3 +76,6 @@ def test_switch_at_the_right_sim_time(ros_domain, tmp_path):
     assert before and after
     assert all(mux[t] == pytest.approx(pas[t]) for t in before)
     assert all(mux[t] == pytest.approx(sky[t]) for t in after)
+    # the swap itself is deterministic: the fade starts with the step stamped 1.0 s
+    first_off = min(t for t in mux if t in pas and mux[t] != pytest.approx(pas[t]))
+    assert first_off == pytest.approx(1.0)
