@@ -4,7 +4,8 @@
    sensors() every step as plant_node calls them; run() (open loop, every sensor channel at
    every step; its outputs are computed on all cores).
 2. TruckBatch of 256 variants (cab damping swept, so every variant has its own matrices), 20 s:
-   total simulated time of all variants / wall time (blocks of variants on all cores).
+   total simulated time of all variants / wall time (blocks of variants on all cores;
+   NUMBA_NUM_THREADS=1 for the one-core figure).
 The compiled kernels are loaded first (from numba's cache: once per process; that time is
 printed on its own). Wall and CPU time are both printed: on a shared, loaded machine the CPU
 figure is the fairer one for serial work. Single model: CPU of the thread that runs it

@@ -74,7 +74,8 @@ class TruckBatch:
             raise ValueError(f"road must have shape (9,) or ({self.n}, 9), got {u.shape}")
         if not np.isfinite(u).all():
             raise ValueError("road contains non-finite values")
-        return np.broadcast_to(u, (self.n, 9))
+        # a fresh C-contiguous array: the kernels see one call signature whatever the input
+        return np.array(np.broadcast_to(u, (self.n, 9)), order="C")
 
     def step(self, command, road0, road1, failsafe: bool = False) -> None:
         """t -> t + dt for every variant: command (4,) or (N, 4) N held; roads at t, t + dt."""
@@ -83,8 +84,8 @@ class TruckBatch:
             raise ValueError(f"command must have shape (4,) or ({self.n}, 4), got {cmd.shape}")
         if not np.isfinite(cmd).all():
             raise ValueError("command contains non-finite forces")
-        self._core.step(np.broadcast_to(cmd, (self.n, 4)), self._road(road0), self._road(road1),
-                        bool(failsafe))
+        self._core.step(np.array(np.broadcast_to(cmd, (self.n, 4)), order="C"), self._road(road0),
+                        self._road(road1), bool(failsafe))
 
     def outputs(self) -> dict:
         """Sensor arrays at t by name (cab_plant.core.channels), leading axis = variant."""

@@ -141,7 +141,7 @@ def _matvec(v, M, out):
             out[c] += vr * row[c]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # inlined: ~10 % faster (fewer view reference counts)
 def _step_variant(i, z, T2, srel, kinds, P, S, TX, TF, TN, stop, cmd, r0, r1, failsafe,
                   substeps, stop_substeps, dt, sv, x1):
     """Variant i from t to t + dt (z = its row, T2 its two step matrices; road linearly

@@ -117,6 +117,7 @@ class TruckModel:
         self.sensor_noise = float(sensor_noise)
         self.sensor_latency_steps = int(sensor_latency_steps)
         self._seed = seed
+        self._cmd = np.zeros((1, 4))
         self.reset()
 
     @property
@@ -151,7 +152,8 @@ class TruckModel:
         u0 = self._road_cache[1] if road0 is self._road_cache[0] else road0.vector()[None, :]
         u1 = road1.vector()[None, :]
         self._road_cache = (road1, u1)
-        self._core.step(cmd[None, :], u0, u1, bool(failsafe))
+        self._cmd[0] = cmd   # one writable C array: the kernels see one call signature
+        self._core.step(self._cmd, u0, u1, bool(failsafe))
         if self.sensor_latency_steps:
             self._history.append(self._measure())
 
@@ -161,15 +163,16 @@ class TruckModel:
         or None. Returns the sensor channels of SensorFrame stacked over the K + 1 instants
         (first = now), "imu" as name -> (specific force, angular velocity, quaternion) arrays,
         and "t" (K + 1,). Exact values: sensor noise and latency are not applied."""
-        cmds = np.asarray(commands, dtype=float)
-        u = np.asarray(roads, dtype=float)
+        # fresh C-contiguous arrays: the kernels see one call signature whatever the input
+        cmds = np.array(commands, dtype=float, order="C")
+        u = np.array(roads, dtype=float, order="C")
         k = cmds.shape[0] if cmds.ndim == 2 else -1
         if cmds.shape != (k, 4) or u.shape != (k + 1, 9):
             raise ValueError(f"run: commands must be (K, 4) and roads (K + 1, 9), got "
                              f"{cmds.shape} and {u.shape}")
         if not (np.isfinite(cmds).all() and np.isfinite(u).all()):
             raise ValueError("run: non-finite command or road value")
-        fs = np.zeros(k, bool) if failsafe is None else np.asarray(failsafe, bool)
+        fs = np.zeros(k, bool) if failsafe is None else np.array(failsafe, bool, order="C")
         if fs.shape != (k,):
             raise ValueError(f"run: failsafe must be (K,) booleans, got {fs.shape}")
         core = self._core
