@@ -87,8 +87,8 @@ def _road_node():
 
         def __init__(self):
             super().__init__("bench_road")
-            self.posts = self.create_publisher(JointState, names.ROAD_POSTS, qos.STREAM)
-            self.steer = self.create_publisher(JointState, names.STEERING, qos.STREAM)
+            self.posts = self.create_publisher(JointState, names.ROAD_POSTS, qos.STREAM_HISTORY)
+            self.steer = self.create_publisher(JointState, names.STEERING, qos.STREAM_HISTORY)
             self.posts_msg = JointStateCdr("", names.POST_NAMES, ("position", "velocity"))
             self.steer_msg = JointStateCdr("", names.STEERING_NAMES, ("position",))
             self.steer_msg.parts[self.steer_msg.values["position"]] = struct.pack("<d", 0.0)

@@ -250,23 +250,21 @@ def test_killing_the_real_active_controller_falls_back(nodes):
 
 def test_realtime_forwards_and_watchdog_falls_back(nodes, rig):
     mux = start_mux(nodes, initial="ctl_a", crossfade_time=0.0, mode="realtime",
-                    use_sim_time=False, stale_after=0.05)
+                    use_sim_time=False, stale_after=0.1)
     rig.wait_ready(mux, nodes, "ctl_a")
-    t0 = time.time_ns()
-    k = 0
+    sent = []
 
-    def run(seconds, **commands):  # a 400 Hz plant on wall time, stamps = wall time
-        nonlocal k
+    def run(seconds, **commands):  # a ~400 Hz plant on wall time, stamped with the wall time
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            rig.step_at(t0 + k * DT_NS, **commands)
-            k += 1
+            sent.append(time.time_ns())
+            rig.step_at(sent[-1], **commands)
             time.sleep(DT_NS * 1e-9)
 
     run(0.5, passive=P, ctl_a=A)
     assert wait_for(lambda: len(rig.forwarded()) > 20, 5)
     assert all(e == A for e in rig.forwarded().values())
-    assert set(rig.forwarded()) <= {t0 + i * DT_NS for i in range(k)}  # the states' stamps
+    assert set(rig.forwarded()) <= set(sent)  # the states' stamps
     run(0.5, passive=P)  # ctl_a falls silent: the watchdog gives the dampers the fallback
     assert wait_for(lambda: rig.active() == "passive", 5)
     last = max(rig.forwarded())

@@ -48,8 +48,8 @@ class Peer:
         self.command = command
         self.road_until = road_until  # last step the road source publishes (None = no end)
         self.cmd_pub = node.create_publisher(JointState, names.DAMPER_COMMAND, qos.STREAM)
-        self.posts_pub = node.create_publisher(JointState, names.ROAD_POSTS, qos.STREAM)
-        self.steer_pub = node.create_publisher(JointState, names.STEERING, qos.STREAM)
+        self.posts_pub = node.create_publisher(JointState, names.ROAD_POSTS, qos.STREAM_HISTORY)
+        self.steer_pub = node.create_publisher(JointState, names.STEERING, qos.STREAM_HISTORY)
         self.states = []
         node.create_subscription(JointState, names.STATE, self._on_state, qos.STREAM)
         for topic in (names.DAMPER_APPLIED, names.END_STOPS):
@@ -298,3 +298,19 @@ def test_step_0_waits_for_every_state_subscriber(nodes, peer):
         assert to_ns(late.messages(names.STATE)[0].header.stamp) == 0
     finally:
         late.close()
+
+
+def test_volatile_road_publisher_is_named_at_start_up(nodes):
+    """A road source offering volatile durability cannot match the plant's transient-local road
+    subscriptions (which get the look-ahead burst even when they match late): the start-up
+    wait and the timeout name it."""
+    road = TestNode("volatile_road")
+    try:
+        road.node.create_publisher(JointState, names.ROAD_POSTS, qos.STREAM)
+        proc = nodes.start("plant_node", params={"startup_timeout": 3.0})
+        assert proc.wait(60) == 2
+        out = nodes.output(proc)
+        assert "volatile_road publishes /road/posts volatile" in out, out[-2000:]
+        assert "start-up timeout" in out
+    finally:
+        road.close()

@@ -25,8 +25,9 @@ class PlantLikeConsumer:
         self.posts: list[tuple[int, list, list]] = []
         self.steer: list[tuple[int, float]] = []
         self.max_seen_at_clock: list[tuple[int, int]] = []
-        tn.node.create_subscription(JointState, names.ROAD_POSTS, self._on_posts, qos.STREAM)
-        tn.node.create_subscription(JointState, names.STEERING, self._on_steer, qos.STREAM)
+        road = qos.STREAM_HISTORY   # as the plant subscribes
+        tn.node.create_subscription(JointState, names.ROAD_POSTS, self._on_posts, road)
+        tn.node.create_subscription(JointState, names.STEERING, self._on_steer, road)
         self.clock = tn.node.create_publisher(ClockMsg, names.CLOCK, qos.STREAM)
 
     def _on_posts(self, msg):

@@ -13,6 +13,7 @@ import time
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
+from rclpy.qos import DurabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
@@ -77,9 +78,11 @@ class PlantNode(CabrigNode):
         self._cmd_sub = self.create_subscription(
             JointState, names.DAMPER_COMMAND, self._on_command, qos.STREAM, raw=True
         )
-        self.create_subscription(JointState, names.ROAD_POSTS, self._on_posts, qos.STREAM,
+        # road topics are transient local: a subscription whose side of the match completes
+        # after the road rig's first look-ahead burst still gets it (a volatile one loses it)
+        self.create_subscription(JointState, names.ROAD_POSTS, self._on_posts, qos.STREAM_HISTORY,
                                  raw=True)
-        self.create_subscription(JointState, names.STEERING, self._on_steering, qos.STREAM,
+        self.create_subscription(JointState, names.STEERING, self._on_steering, qos.STREAM_HISTORY,
                                  raw=True)
         self._progress_sub = None
         if p["wait_for_recorder"]:
@@ -435,6 +438,14 @@ class PlantNode(CabrigNode):
             missing.append(f"a publisher of {names.RECORDER_PROGRESS}")
         return missing
 
+    def _road_qos_problems(self) -> list[str]:
+        """Road publishers the plant cannot match: they offer volatile durability."""
+        return [f"{i.node_name} publishes {topic} volatile (road topics are transient local, "
+                "cabrig_common.qos.STREAM_HISTORY: it does not match the plant)"
+                for topic in (names.ROAD_POSTS, names.STEERING)
+                for i in self.get_publishers_info_by_topic(topic)
+                if i.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL]
+
     def _check_start(self, now: float) -> None:
         missing = self._start_problems()
         if not missing:
@@ -451,8 +462,11 @@ class PlantNode(CabrigNode):
                 "startup_timeout"]:
             self._next_wait_log = now + 5.0
             self.get_logger().info(f"waiting for {', '.join(missing)}")
+            for problem in self._road_qos_problems():
+                self.get_logger().warning(problem)
         elif now - self._started > self.params.values["startup_timeout"]:
-            text = f"start-up timeout: still missing {', '.join(missing)}"
+            text = "; ".join([f"start-up timeout: still missing {', '.join(missing)}",
+                              *self._road_qos_problems()])
             self.diag.problem(dg.ERROR, text)
             print(f"error: {text}", flush=True)
             self.finish(2)

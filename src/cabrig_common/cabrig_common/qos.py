@@ -24,9 +24,11 @@ EVENTS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-# A stream published ahead of its use (the road rig's look-ahead): like STREAM, but a reader that
-# matches late (a recorder whose discovery finished after the first samples) still gets the last
-# 200 samples. Volatile readers (the plant) match it too and get no history.
+# A stream published ahead of its use (the road rig's look-ahead): like STREAM, but transient
+# local on both ends. A writer counts a reader as matched before the reader has matched it; what
+# the writer sends in between, a volatile reader never gets, while a transient-local one gets
+# the last 200 samples on matching (the plant's and the recorder's road subscriptions). A
+# volatile road publisher does not match them (plant_node names it while it waits).
 STREAM_HISTORY = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=200,

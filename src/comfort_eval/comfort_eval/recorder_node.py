@@ -62,7 +62,8 @@ PLANT_STEP_TOPICS = (names.CLOCK, *names.IMU_TOPICS, names.DAMPER_APPLIED, names
 # publisher (which lets the plant start) waits for them, so that DDS discovery has matched
 # them with the recorder before their first message.
 START_TOPICS = (names.STATE, names.ROAD_POSTS, names.STEERING, names.DAMPER_COMMAND)
-LATCHED_TOPICS = {names.CONTROLLER_ACTIVE}  # published transient local (qos.LATCHED)
+# published transient local (qos.LATCHED, qos.STREAM_HISTORY): subscribed so from the start
+LATCHED_TOPICS = {names.CONTROLLER_ACTIVE, names.ROAD_POSTS, names.STEERING}
 GRAPH_PERIOD = 0.25  # s wall: topic discovery, QoS adaptation, progress publisher readiness
 FLUSH_AFTER = 1.0  # s wall: an open chunk older than this is flushed (SIGKILL safety)
 DRAIN_IDLE = 0.2  # s wall without a message after a stop signal: the queues are empty
@@ -163,6 +164,7 @@ class BagRecorderNode(CabrigNode):
         )
         self.depth = p["depth"]
         self.subs: dict[str, object] = {}  # topic -> subscription
+        self._generation: dict[str, int] = {}  # topic -> count of its subscriptions so far
         self.sub_qos: dict[str, QoSProfile] = {}
         self.types: dict[str, str] = {}
         self.diag = Diagnostics(self)
@@ -221,8 +223,11 @@ class BagRecorderNode(CabrigNode):
         ensure = self._ensure_topic
         # progress can move with any of them: whichever of a step's messages is stored last
         gate = topic == names.STATE or topic in PLANT_STEP_TOPICS
+        self._generation[topic] = generation = self._generation.get(topic, 0) + 1
 
         def on_message(data, topic=topic):
+            if self._generation[topic] != generation:
+                return  # a replaced subscription's last delivery: the new one gets it again
             self._last_message = time.monotonic()
             if not self.recording.has_topic(topic):
                 ensure(topic)
