@@ -42,6 +42,11 @@ class TestNode:
         with self._lock:
             return list(self.received.get(topic, []))
 
+    def clear(self, topic: str) -> None:
+        """Forget what `topic` has delivered so far."""
+        with self._lock:
+            self.received[topic] = []
+
     def close(self):
         self.executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()

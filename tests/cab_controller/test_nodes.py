@@ -37,9 +37,30 @@ def publish_states(ros, pub, stamps, vel):
 
 
 def wait_matched(ros, pub, topics, timeout=60.0):
+    """Until every controller answers on `topics` (collected). The publisher's side of a match
+    completes before the controller's, and a state sent in between is lost, so probe states (at
+    rest, stamps 0, 1, 2 ... steps, below the tests' own) go out until each topic has answered;
+    a last probe, answered after every earlier one, then marks where the answers are dropped."""
     ok = wait_for(lambda: pub.get_subscription_count() >= len(topics)
                   and all(ros.node.count_publishers(t) > 0 for t in topics), timeout)
     assert ok, f"controllers not up: subs {pub.get_subscription_count()}, topics {topics}"
+    probes = iter(range(90))
+
+    def probe() -> int:
+        stamp = next(probes) * names.DT_NS
+        publish_states(ros, pub, [stamp], [np.zeros(8)])
+        return stamp
+
+    def answered() -> bool:
+        probe()
+        return wait_for(lambda: all(ros.messages(t) for t in topics), 0.5)
+
+    assert wait_for(answered, timeout), f"controllers never answered a probe state: {topics}"
+    last = probe()
+    assert wait_for(lambda: all(msgs.to_ns(ros.messages(t)[-1].header.stamp) == last
+                                for t in topics), timeout)
+    for t in topics:
+        ros.clear(t)
 
 
 def set_params(ros, node_name: str, **values):

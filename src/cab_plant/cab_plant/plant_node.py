@@ -31,6 +31,10 @@ from cabrig_common.vehicle import declare_vehicle
 
 DT_NS = names.DT_NS
 WATCHDOG_S = 0.01  # s (wall): how often timeouts, start-up and the end are checked
+# s (wall) the start conditions must hold before state 0 goes out: a writer counts a reader as
+# matched before the reader has matched the writer, and a volatile reader (a controller, the
+# mux) loses what is sent in between
+START_SETTLE_S = 0.5
 STARTING, RUNNING, ENDING = "starting", "running", "ending"
 
 
@@ -108,6 +112,7 @@ class PlantNode(CabrigNode):
         # progress
         self.k = 0  # step whose state was (or is about to be) published
         self._phase = STARTING
+        self._ready_since = None  # wall time since when the start conditions hold
         self._started = time.monotonic()
         self._deadline = np.inf  # lockstep: wall time the command for step k is due
         self._recorder_k = -1  # newest step the recorder has stored
@@ -448,28 +453,37 @@ class PlantNode(CabrigNode):
 
     def _check_start(self, now: float) -> None:
         missing = self._start_problems()
-        if not missing:
-            if self.lockstep:
-                self._road0 = self._road.get(0)
-            else:
-                self._road0 = road_input(*self._rt_posts, self._rt_steer)
-            self._phase = RUNNING
-            self.diag.status(dg.OK, "running")
-            self.get_logger().info("inputs present; running")
-            self._rate_ref = (now, 0, time.process_time())
-            self._publish()
-        elif now >= self._next_wait_log and now - self._started <= self.params.values[
-                "startup_timeout"]:
-            self._next_wait_log = now + 5.0
-            self.get_logger().info(f"waiting for {', '.join(missing)}")
-            for problem in self._road_qos_problems():
-                self.get_logger().warning(problem)
-        elif now - self._started > self.params.values["startup_timeout"]:
+        if missing:
+            self._ready_since = None
+            self._report_waiting(now, missing)
+            return
+        if self._ready_since is None:
+            self._ready_since = now
+        if now - self._ready_since < START_SETTLE_S:
+            return
+        if self.lockstep:
+            self._road0 = self._road.get(0)
+        else:
+            self._road0 = road_input(*self._rt_posts, self._rt_steer)
+        self._phase = RUNNING
+        self.diag.status(dg.OK, "running")
+        self.get_logger().info("inputs present; running")
+        self._rate_ref = (now, 0, time.process_time())
+        self._publish()
+
+    def _report_waiting(self, now: float, missing: list[str]) -> None:
+        """Log what start-up waits for every 5 s; after startup_timeout, exit 2."""
+        if now - self._started > self.params.values["startup_timeout"]:
             text = "; ".join([f"start-up timeout: still missing {', '.join(missing)}",
                               *self._road_qos_problems()])
             self.diag.problem(dg.ERROR, text)
             print(f"error: {text}", flush=True)
             self.finish(2)
+        elif now >= self._next_wait_log:
+            self._next_wait_log = now + 5.0
+            self.get_logger().info(f"waiting for {', '.join(missing)}")
+            for problem in self._road_qos_problems():
+                self.get_logger().warning(problem)
 
     def _report_rate(self) -> None:
         """Once a second: x real time, and this process's CPU time per step (what the plant
