@@ -14,10 +14,6 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 _DOMAIN_BASE = os.getpid() % 200  # per pytest run; each test adds its own offset
-# s to wait after a publisher sees its readers matched before it sends what they must not miss:
-# the writer's side of a match completes before the reader's, and what is sent in between a
-# volatile reader loses (as plant_node's START_SETTLE_S)
-MATCH_SETTLE_S = 0.5
 _domain_counter = iter(range(10_000))
 
 

@@ -10,7 +10,7 @@ import signal
 import time
 
 import pytest
-from conftest import MATCH_SETTLE_S, wait_for
+from conftest import wait_for
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
@@ -55,7 +55,7 @@ class Rig:
                     and self.t.node.count_publishers(names.DAMPER_COMMAND) > 0
                     and self.active() == active)
         assert wait_for(ready, 30), nodes.output(mux_proc)
-        time.sleep(MATCH_SETTLE_S)
+        time.sleep(qos.MATCH_SETTLE_S)
 
     def active(self):
         got = self.t.messages(names.CONTROLLER_ACTIVE)

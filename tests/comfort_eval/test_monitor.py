@@ -4,7 +4,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import MATCH_SETTLE_S, wait_for
+from conftest import wait_for
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -76,7 +76,7 @@ def test_monitor_node_over_topics(nodes):
         assert wait_for(lambda: pub.get_subscription_count() > 0
                         and probe.node.count_publishers("/cab/comfort/aw") > 0, 60), \
             nodes.output(proc)
-        time.sleep(MATCH_SETTLE_S)
+        time.sleep(qos.MATCH_SETTLE_S)
         for k, (t, a) in enumerate(zip(stamps, acc, strict=True)):
             msg = Imu()
             msg.header.stamp = from_ns(int(t))

@@ -83,6 +83,7 @@ class SelectNode(CabrigNode):
         self.sent_wall = 0.0
         self.failed = False
         self.start = time.monotonic()
+        self.matched_since = None  # since when the mux and the subscribers are matched
         self.create_timer(0.005, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_active(self, msg: String) -> None:
@@ -104,10 +105,14 @@ class SelectNode(CabrigNode):
             if not self.entries:
                 return self.finish(1 if self.failed else 0)
             if self.active is None or self.pub.get_subscription_count() < self.subscribers:
+                self.matched_since = None
                 if now - self.start > self.timeout:
                     print(f"error: no damper_mux found within {self.timeout:g} s", flush=True)
                     self.finish(1)
                 return
+            self.matched_since = self.matched_since or now
+            if now - self.matched_since < qos.MATCH_SETTLE_S:
+                return  # the mux's side of the match may not be complete yet
             t, name = self.entries[0]
             if t is not None and not self.sim and now - self.start < t:
                 return

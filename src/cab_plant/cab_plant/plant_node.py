@@ -31,10 +31,6 @@ from cabrig_common.vehicle import declare_vehicle
 
 DT_NS = names.DT_NS
 WATCHDOG_S = 0.01  # s (wall): how often timeouts, start-up and the end are checked
-# s (wall) the start conditions must hold before state 0 goes out: a writer counts a reader as
-# matched before the reader has matched the writer, and a volatile reader (a controller, the
-# mux) loses what is sent in between
-START_SETTLE_S = 0.5
 STARTING, RUNNING, ENDING = "starting", "running", "ending"
 
 
@@ -459,7 +455,7 @@ class PlantNode(CabrigNode):
             return
         if self._ready_since is None:
             self._ready_since = now
-        if now - self._ready_since < START_SETTLE_S:
+        if now - self._ready_since < qos.MATCH_SETTLE_S:   # controllers and mux are volatile
             return
         if self.lockstep:
             self._road0 = self._road.get(0)

@@ -35,3 +35,8 @@ STREAM_HISTORY = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+
+# s to wait, once a publisher sees its readers matched, before sending what they must not miss
+# (plant_node's state 0, controller_select's first request): a writer counts a reader as matched
+# before the reader has matched the writer, and what is sent in between a volatile reader loses.
+MATCH_SETTLE_S = 0.5
