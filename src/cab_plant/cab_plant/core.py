@@ -137,20 +137,26 @@ class Core:
         x, road, hw_state, fs = snapshot
         out = np.empty((x.shape[0], kernel.NOUT))
         fn = kernel.outputs_parallel if x.shape[0] > 2 * kernel.BLOCK else kernel.outputs
-        fn(x, road, hw_state, fs, self._Srel, self._Y, hw.kinds, hw.P, hw.TX,
-                       hw.TF, hw.TN, self._stop, G, out)
+        fn(x, road, hw_state, fs, self._Srel, self._Y, hw.kinds, hw.P, hw.TX, hw.TF, hw.TN,
+           self._stop, G, out)
         return out
 
 
-CHANNELS = ("upper_z", "upper_v", "lower_z", "lower_v", "stroke", "rel_v", "damper_force",
-            "end_stop_force")   # (4,) each, the first columns of the sensor outputs
+def _four(first: int) -> slice:
+    return slice(first, first + 4)
+
+
+# the sensor outputs' columns: the mounts in sensor_matrix's order, the rest as the kernel writes
+COLUMNS = {"upper_z": _four(0), "upper_v": _four(4), "lower_z": _four(8), "lower_v": _four(12),
+           "stroke": _four(kernel.OUT_STROKE), "rel_v": _four(kernel.OUT_REL_V),
+           "damper_force": _four(kernel.OUT_DAMPER), "end_stop_force": _four(kernel.OUT_STOP)}
 IMU_COLUMNS = {name: kernel.OUT_IMU + 10 * i for i, name in enumerate(IMU_NAMES)}
 
 
 def channels(out: np.ndarray) -> dict:
-    """The sensor outputs (..., kernel.NOUT) by name: CHANNELS (..., 4) and imu: name ->
+    """The sensor outputs (..., kernel.NOUT) by name: COLUMNS (..., 4) and imu: name ->
     (specific force (..., 3), angular velocity (..., 3), quaternion x y z w (..., 4))."""
-    d = {key: out[..., 4 * j:4 * j + 4] for j, key in enumerate(CHANNELS)}
+    d = {key: out[..., cols] for key, cols in COLUMNS.items()}
     d["imu"] = {name: (out[..., b:b + 3], out[..., b + 3:b + 6], out[..., b + 6:b + 10])
                 for name, b in IMU_COLUMNS.items()}
     return d

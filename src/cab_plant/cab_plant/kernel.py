@@ -29,8 +29,11 @@ ST_C, ST_F_ACT, ST_F_CMD = range(3)
 NX, NU_ROAD = 23, 9
 NZ = NX + 2 * NU_ROAD + 4
 N_IMU, N_IMU_ROWS = 5, 11
-# sensor output columns: upper_z, upper_v, lower_z, lower_v, stroke, rel_v, damper, stop (4
-# each), then per IMU specific force (3), angular velocity (3), quaternion x y z w (4)
+# sensor output columns: upper_z, upper_v, lower_z, lower_v (4 each: the sensor matrix's first
+# N_MOUNT outputs), stroke, rel_v, damper force, end-stop force (4 each), then per IMU specific
+# force (3), angular velocity (3), quaternion x y z w (4)
+N_MOUNT = 16
+OUT_STROKE, OUT_REL_V, OUT_DAMPER, OUT_STOP = 16, 20, 24, 28
 OUT_IMU = 32
 NOUT = OUT_IMU + 10 * N_IMU
 # variants (or output rows) per work item, each with its own work buffers; *_parallel kernels
@@ -277,19 +280,19 @@ def _outputs_block(b, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
             d = applied(kinds[c], P, TX, TF, TN, i, S, r, c, FS[r], v)
             f_stop = stop_force(s, v, stop[i])
             w[NX + NU_ROAD + c] = d + f_stop + P[i, c, C_NOM] * v
-            o[16 + c] = s
-            o[20 + c] = v
-            o[24 + c] = d
-            o[28 + c] = f_stop
+            o[OUT_STROKE + c] = s
+            o[OUT_REL_V + c] = v
+            o[OUT_DAMPER + c] = d
+            o[OUT_STOP + c] = f_stop
         _matvec(w, Yr, y)
-        o[:16] = y[:16]
+        o[:N_MOUNT] = y[:N_MOUNT]
         for k in range(N_IMU):
             col = OUT_IMU + 10 * k
             for m in range(3):
-                a[m] = y[16 + m * N_IMU + k]
-                o[col + 3 + m] = y[16 + (3 + m) * N_IMU + k]
+                a[m] = y[N_MOUNT + m * N_IMU + k]
+                o[col + 3 + m] = y[N_MOUNT + (3 + m) * N_IMU + k]
             for m in range(5):
-                ang[m] = y[16 + (6 + m) * N_IMU + k]
+                ang[m] = y[N_MOUNT + (6 + m) * N_IMU + k]
             imu_reading(a, ang, g, f)
             o[col:col + 3] = f[:3]
             o[col + 6:col + 10] = f[3:]

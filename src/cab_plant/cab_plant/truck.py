@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cab_plant import kernel
-from cab_plant.core import CHANNELS, DT, IMU_COLUMNS, Core, channels
+from cab_plant.core import COLUMNS, DT, IMU_COLUMNS, Core, channels
 from cab_plant.hardware import check_kind
 from cab_plant.params import truck_params
 
@@ -73,8 +73,8 @@ def _noise_sigmas() -> np.ndarray:
     kinds = {"upper_z": "pos", "lower_z": "pos", "upper_v": "vel", "lower_v": "vel",
              "damper_force": "force", "end_stop_force": "force"}
     sig = np.zeros(kernel.NOUT)
-    for j, key in enumerate(CHANNELS):
-        sig[4 * j:4 * j + 4] = NOISE_SCALE[kinds[key]] if key in kinds else 0.0
+    for key, kind in kinds.items():
+        sig[COLUMNS[key]] = NOISE_SCALE[kind]
     for b in IMU_COLUMNS.values():
         sig[b:b + 3], sig[b + 3:b + 6] = NOISE_SCALE["acc"], NOISE_SCALE["gyro"]
     return sig
@@ -178,8 +178,6 @@ class TruckModel:
         core = self._core
         out = channels(core.outputs(core.run(cmds, u, fs)))
         self._road_cache = (None, None)
-        out["stroke"] = out["upper_z"] - out["lower_z"]
-        out["rel_v"] = out["upper_v"] - out["lower_v"]
         out["t"] = (core.k - k + np.arange(k + 1)) * self.dt
         return out
 
@@ -189,12 +187,11 @@ class TruckModel:
     def sensors(self) -> SensorFrame:
         """The sensor values at the current t (delayed by sensor_latency_steps, with noise)."""
         o = self._history[0] if self.sensor_latency_steps and self._history else self._measure()
+        c = COLUMNS
         if self.sensor_noise > 0:
             o = o + self._rng.normal(0.0, self.sensor_noise * NOISE_SIGMAS)
-            o[16:20], o[20:24] = o[0:4] - o[8:12], o[4:8] - o[12:16]   # stroke, rel_v
+            o[c["stroke"]] = o[c["upper_z"]] - o[c["lower_z"]]
+            o[c["rel_v"]] = o[c["upper_v"]] - o[c["lower_v"]]
         imu = {n: ImuSample(o[b:b + 3], o[b + 3:b + 6], o[b + 6:b + 10])
                for n, b in IMU_COLUMNS.items()}
-        return SensorFrame(
-            t=self.t, upper_z=o[0:4], upper_v=o[4:8], lower_z=o[8:12], lower_v=o[12:16],
-            stroke=o[16:20], rel_v=o[20:24], damper_force=o[24:28],
-            end_stop_force=o[28:32], imu=imu)
+        return SensorFrame(t=self.t, imu=imu, **{key: o[cols] for key, cols in c.items()})
