@@ -203,3 +203,12 @@ def test_bad_inputs_raise_clear_errors(vehicle):
     with pytest.raises(ValueError, match="4 numbers"):
         m.step(np.zeros(4), r, RoadInput(np.zeros(3), np.zeros(4), 0.0))
     assert m.t == 0.0     # nothing was integrated
+
+
+def test_hardware_refuses_arrays_of_the_wrong_shape(vehicle):
+    """The kernels index without bounds checks: Hardware checks (variants, corners) first."""
+    hw = Hardware([truck_params(vehicle)], "active")
+    for call in (lambda: hw.applied(np.zeros((2, 4))), lambda: hw.passive_force(np.zeros(4)),
+                 lambda: hw.hold(np.zeros((1, 4)), np.zeros((1, 3)), False, DT)):
+        with pytest.raises(ValueError, match=r"need \(1, 4\) arrays"):
+            call()

@@ -1,4 +1,5 @@
-"""Cab damper / actuator hardware models and the end stops, vectorised over (variants, corners).
+"""Cab damper / actuator hardware: parameters and state per (variant, corner); the laws are
+cab_plant.kernel's (as are the end stops).
 
 Every model splits its force into a linear part -c_nom * v_rel (exact in the discretised linear
 model) and the rest, which is held over each (sub)step from the state at its start.
@@ -97,21 +98,30 @@ class Hardware:
         self.S[..., kernel.ST_F_CMD] = 0.0
         self.failsafe = False
 
+    def _rows(self, *arrays) -> range:
+        """The variant indices, once every array is (N, 4) (the kernels do not check bounds)."""
+        for a in arrays:
+            if np.shape(a) != self.S.shape[:2]:
+                raise ValueError(f"need {self.S.shape[:2]} arrays (variants, corners), got "
+                                 f"{np.shape(a)}")
+        return range(self.S.shape[0])
+
     def passive_force(self, v: np.ndarray) -> np.ndarray:
         """(N, 4) N, the passive curve force at relative velocity v (N, 4)."""
         return np.array([[kernel.curve(float(v[i, c]), self.TX[i, c], self.TF[i, c], n)
-                          for c, n in enumerate(self.TN[i])] for i in range(v.shape[0])])
+                          for c, n in enumerate(self.TN[i])] for i in self._rows(v)])
 
     def hold(self, cmd: np.ndarray, v0: np.ndarray, failsafe: bool, h: float) -> np.ndarray:
         """Advance every corner by h under cmd (N, 4) at v0 (N, 4); the forces beyond
         -c_nom v_rel to hold over the step."""
+        rows = self._rows(cmd, v0)
         self.failsafe = bool(failsafe)
         return np.array([[kernel.hold(self.kinds[c], self.P, self.S, self.TX, self.TF, self.TN,
                                       i, c, float(cmd[i, c]), float(v0[i, c]), self.failsafe, h)
-                          for c in range(4)] for i in range(v0.shape[0])])
+                          for c in range(4)] for i in rows])
 
     def applied(self, v: np.ndarray) -> np.ndarray:
         """(N, 4) N, the force the hardware produces now at relative velocity v (N, 4)."""
         return np.array([[kernel.applied(self.kinds[c], self.P, self.TX, self.TF, self.TN, i,
                                          self.S, i, c, self.failsafe, float(v[i, c]))
-                          for c in range(4)] for i in range(v.shape[0])])
+                          for c in range(4)] for i in self._rows(v)])
