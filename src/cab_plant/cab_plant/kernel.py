@@ -21,14 +21,16 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from cab_plant.linear import NU_F, NU_ROAD, NX
+from cab_plant.params import IMU_NAMES
+
 PASSIVE, PASSIVE_LINEAR, SEMI_ACTIVE, SEMI_ACTIVE_IDEAL, ACTIVE = range(5)
 # hardware parameter columns; C_NOM = damping handled in the linear model
 C_LIN, C_MIN, C_MAX, TAU_VALVE, C_FS, C_FS_IDEAL, F_MAX, TAU_ACT, C_PAR, C_NOM = range(10)
 NPAR = 10
 ST_C, ST_F_ACT, ST_F_CMD = range(3)
-NX, NU_ROAD = 23, 9
-NZ = NX + 2 * NU_ROAD + 4
-N_IMU, N_IMU_ROWS = 5, 11
+NZ = NX + 2 * NU_ROAD + NU_F
+N_IMU = len(IMU_NAMES)
 # sensor output columns: upper_z, upper_v, lower_z, lower_v (4 each: the sensor matrix's first
 # N_MOUNT outputs), stroke, rel_v, damper force, end-stop force (4 each), then per IMU specific
 # force (3), angular velocity (3), quaternion x y z w (4)
@@ -261,7 +263,7 @@ def imu_readings(a, ang, g, out):
 @njit(cache=True)
 def _outputs_block(b, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
     """Rows b * BLOCK ... of outputs()."""
-    w = np.empty(NX + NU_ROAD + 4)
+    w = np.empty(NX + NU_ROAD + NU_F)
     a = np.empty(3)
     ang = np.empty(5)
     y = np.empty(Y.shape[2])
@@ -286,7 +288,7 @@ def _outputs_block(b, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
             o[OUT_STOP + c] = f_stop
         _matvec(w, Yr, y)
         o[:N_MOUNT] = y[:N_MOUNT]
-        for k in range(N_IMU):
+        for k in range(N_IMU):   # y's IMU rows: core.IMU_ROWS, each over the IMUs
             col = OUT_IMU + 10 * k
             for m in range(3):
                 a[m] = y[N_MOUNT + m * N_IMU + k]
