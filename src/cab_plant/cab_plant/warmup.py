@@ -1,10 +1,10 @@
 """Compile the model's kernels (cab_plant.kernel) for the call signatures cabrig uses and cache
 them, so that the first simulation of a fresh installation does not wait for numba (which takes
-about half a minute once). scripts/env.sh runs it after installing:
-
-    python -m cab_plant.warmup
+about half a minute once). scripts/env.sh runs it after installing
+(`python -m cab_plant.warmup`).
 """
 
+import argparse
 import time
 
 import numpy as np
@@ -35,7 +35,9 @@ def warm_up() -> None:
     imu_kinematics(np.zeros((1, 3)), np.zeros((1, 5)))
 
 
-def main() -> None:
+def main(argv=None) -> None:
+    argparse.ArgumentParser(prog="python -m cab_plant.warmup",
+                            description=__doc__.split("\n\n")[0]).parse_args(argv)
     t0 = time.perf_counter()
     warm_up()
     print(f"cab_plant: model kernels ready ({time.perf_counter() - t0:.1f} s)")
