@@ -18,6 +18,11 @@ def vehicle():
     return load_vehicle()
 
 
+def friction(vehicle, v, key):
+    """The seal friction -F tanh(v / v_friction) of a hardware key (docs/cab_plant.md)."""
+    return -vehicle[key] * np.tanh(np.asarray(v) / vehicle["passive_damper.v_friction"])
+
+
 def rough(n, seed, amp=0.01):
     rng = np.random.default_rng(seed)
     sos = signal.butter(2, [0.5, 15.0], btype="bandpass", fs=1 / DT, output="sos")
@@ -60,7 +65,10 @@ def test_semi_active_valve_limits_and_lag(vehicle):
         e = np.exp(-k * DT / tau)
         want = np.array([c_max, c_max, 1e3, c_min])
         np.testing.assert_allclose(hw.c[0], want + (c0 - want) * e, rtol=1e-12)
-        np.testing.assert_allclose(hw.applied(v)[0], -hw.c[0] * 0.2, rtol=1e-12)
+        np.testing.assert_allclose(
+            hw.applied(v)[0],
+            -hw.c[0] * 0.2 + friction(vehicle, 0.2, "hardware.semi_active.f_friction"),
+            rtol=1e-12)
 
 
 def test_ideal_semi_active_is_the_thesis_gate(vehicle):
@@ -85,28 +93,54 @@ def test_active_force_limit_and_bandwidth(vehicle):
     e = np.exp(-n * DT / tau)
     want = np.array([f_max, -f_max, 0.5 * f_max, 0]) * (1 - e)
     np.testing.assert_allclose(hw.applied(v)[0], want, rtol=1e-12)
-    # through the model: a huge command never shows more than f_max
+    # with motion, the parallel damping and the seal friction add to the actuator force
+    v1 = np.full((1, 4), 0.1)
+    extra = -p.hw["active.c_parallel"] * 0.1 + friction(vehicle, 0.1, "hardware.active.f_friction")
+    np.testing.assert_allclose(hw.applied(v1)[0], want + extra, rtol=1e-12)
+    # through the model: a huge command never shows more than f_max (+ damping and friction)
     m = TruckModel(vehicle, "active")
     roads = rough(400, 3)
     for k in range(400):
         m.step(np.array([1e5, -1e5, 1e5, -1e5]), roads[k], roads[k + 1])
-        assert np.all(np.abs(m.sensors().damper_force) <= f_max + 1e-9)
+        s = m.sensors()
+        margin = p.hw["active.c_parallel"] * np.abs(s.rel_v) + p.hw["active.f_friction"]
+        assert np.all(np.abs(s.damper_force) <= f_max + margin + 1e-9)
+
+
+def test_ideal_actuator_is_the_command(vehicle):
+    """active_ideal (the thesis, sec 6.1): the force is the command, beyond any limit, at
+    once, at any velocity; fail-safe: the passive curve."""
+    p = truck_params(vehicle)
+    hw = Hardware([p], "active_ideal")
+    v = np.array([[0.3, -0.2, 0.0, 0.1]])
+    cmd = np.array([[9000.0, -7000.0, 4800.0, -1.0]])
+    hw.hold(cmd, v, False, DT)
+    np.testing.assert_array_equal(hw.applied(v), cmd)
+    hw.hold(cmd, v, True, DT)
+    np.testing.assert_allclose(hw.applied(v), hw.passive_force(v))
 
 
 def test_passive_curve_is_the_yaml_table(vehicle):
     """The passive hardware reproduces passive_damper.v_/f_ (np.interp, as the passive
-    controller does) and continues the end slopes outside the table."""
+    controller does) plus the seal friction, and continues the end slopes outside the table."""
     p = truck_params(vehicle)
     hw = Hardware([p], "passive")
     vf, ff, vr, fr = (np.array(vehicle[f"passive_damper.{k}"])
                       for k in ("v_front", "f_front", "v_rear", "f_rear"))
     for vel in np.linspace(vf[0], vf[-1], 37):
         got = hw.applied(np.full((1, 4), vel))[0]
-        np.testing.assert_allclose(got, [np.interp(vel, vf, ff)] * 2 + [np.interp(vel, vr, fr)] * 2,
+        fric = [friction(vehicle, vel, f"passive_damper.f_friction_{s}")
+                for s in ("front", "front", "rear", "rear")]
+        np.testing.assert_allclose(got, np.add([np.interp(vel, vf, ff)] * 2
+                                               + [np.interp(vel, vr, fr)] * 2, fric),
                                    rtol=1e-9, atol=1e-9)
     beyond = vf[-1] + 0.5
     slope = (ff[-1] - ff[-2]) / (vf[-1] - vf[-2])
-    assert hw.applied(np.full((1, 4), beyond))[0, 0] == pytest.approx(ff[-1] + 0.5 * slope)
+    want = ff[-1] + 0.5 * slope + friction(vehicle, beyond, "passive_damper.f_friction_front")
+    assert hw.applied(np.full((1, 4), beyond))[0, 0] == pytest.approx(want)
+    # low speed: the friction makes the damper much stiffer than its linear rate below ~5 mm/s
+    slow = hw.applied(np.full((1, 4), 0.002))[0, 0]
+    assert -slow / 0.002 > 5 * vehicle["cab.c_f"]
     # the curve is dissipative, asymmetric and degressive with the linear slope c_f near 0
     assert np.all(ff * vf <= 0)
     assert abs(np.interp(0.3, vf, ff)) != abs(np.interp(-0.3, vf, ff))
@@ -150,27 +184,41 @@ def test_failsafe_as_documented(vehicle, kind):
     c_failsafe (through the lag); ideal: c_failsafe linear; active: passive-curve force."""
     m = TruckModel(vehicle, kind)
     roads = rough(800, 9)
+    actuator, curve = [], []
     for k in range(800):
         m.step(np.full(4, 2500.0), roads[k], roads[k + 1], failsafe=True)
+        if kind == "active":
+            s = m.sensors()
+            actuator.append(s.damper_force + vehicle["hardware.active.c_parallel"] * s.rel_v
+                            - friction(vehicle, s.rel_v, "hardware.active.f_friction"))
+            curve.append(Hardware([m.params], "passive").passive_force(s.rel_v[None])[0])
     s = m.sensors()
     v = s.rel_v
     side = np.array([0, 0, 1, 1])
     if kind == "passive":
         hw = Hardware([m.params], "passive")
-        np.testing.assert_allclose(s.damper_force, hw.passive_force(v[None])[0])
+        np.testing.assert_allclose(s.damper_force, hw.applied(v[None])[0])
     elif kind == "passive_linear":
         c = np.where(side, vehicle["cab.c_r"], vehicle["cab.c_f"])
         np.testing.assert_allclose(s.damper_force, -c * v)
     elif kind in ("semi_active", "semi_active_ideal"):
         c = np.where(side, vehicle[f"hardware.{kind}.c_failsafe_rear"],
                      vehicle[f"hardware.{kind}.c_failsafe_front"])
+        fric = friction(vehicle, v, "hardware.semi_active.f_friction") * (
+            kind == "semi_active")
         # the valve has long settled (2 s >> tau_valve)
-        np.testing.assert_allclose(s.damper_force, -c * v, rtol=1e-9)
+        np.testing.assert_allclose(s.damper_force, -c * v + fric, rtol=1e-9)
+    elif kind == "active_ideal":
+        hw = Hardware([m.params], "active_ideal")
+        np.testing.assert_allclose(s.damper_force, hw.passive_force(v[None])[0])
     else:
-        # the actuator tracks the passive-curve force with its lag: compare loosely
-        hw = Hardware([m.params], "passive")
-        want = hw.passive_force(v[None])[0]
-        assert np.max(np.abs(s.damper_force - want)) < 0.3 * np.max(np.abs(want)) + 20.0
+        # the actuator tracks the passive-curve force through its first-order lag: the curve's
+        # force filtered by that lag (exact discrete form, one step behind) follows it closely
+        tau = 1 / (2 * np.pi * vehicle["hardware.active.bandwidth"])
+        lagged = signal.lfilter([1 - np.exp(-DT / tau)], [1, -np.exp(-DT / tau)],
+                                np.array(curve), axis=0)
+        err = np.array(actuator)[400:] - lagged[400:]
+        assert np.sqrt(np.mean(err**2)) < 0.15 * np.sqrt(np.mean(lagged[400:] ** 2))
 
 
 def test_bad_inputs_raise_clear_errors(vehicle):

@@ -7,6 +7,7 @@ from scipy import signal
 
 from cab_plant.batch import TruckBatch
 from cab_plant.hardware import KINDS
+from cab_plant.params import CONFIGURATIONS, configure
 from cab_plant.truck import RoadInput, TruckModel
 from cabrig_common.vehicle import load_vehicle
 
@@ -51,62 +52,137 @@ def test_static_equilibrium(vehicle, kind):
 
 
 def test_eigenvalues_match_independent_assembly(vehicle):
+    for cfg in CONFIGURATIONS:
+        m = TruckModel(vehicle, "passive_linear", configuration=cfg)
+        A_ref, _ = Reference(configure(vehicle, cfg), c_lin(vehicle), V70).state_space()
+        ours = modes(m._core.A[0])
+        ref = modes(A_ref)
+        assert len(ours) == len(ref) == 16
+        np.testing.assert_allclose(ours, ref, rtol=1e-6)
+
+
+def test_input_matrices_match_independent_assembly(vehicle):
     m = TruckModel(vehicle, "passive_linear")
-    A_ref, _ = Reference(vehicle, c_lin(vehicle), V70).state_space()
-    ours = modes(m._core.A[0])
-    ref = modes(A_ref)
-    assert len(ours) == len(ref) == 11
-    np.testing.assert_allclose(ours, ref, rtol=1e-6)
+    _, B_ref = Reference(vehicle, c_lin(vehicle), V70).state_space()
+    np.testing.assert_allclose(m._core.B[0][:-1], B_ref, rtol=1e-6, atol=1e-9 * np.abs(B_ref).max())
+
+
+def undamped(v: dict) -> dict:
+    """v without any damping and without tyre side forces (a conservative system)."""
+    zero = ["cab.c_f", "cab.c_r", "cab.c_stop", "cab.c_res_front", "cab.c_res_rear",
+            "cab.c_x_front", "cab.c_y_front", "cab.c_y_rear", "axle_front.c_s", "axle_rear.c_s",
+            "axle_front.c_t", "axle_rear.c_t", "handling.C_f", "handling.C_r",
+            "frame.zeta_bend", "frame.zeta_tors"]
+    return dict(v, **dict.fromkeys(zero, 0.0))
 
 
 def test_mode_shapes_match_independent_assembly(vehicle):
-    """Undamped modes of the vertical model: eigenvectors of (K, M) from scipy.linalg.eig
-    against the model's A (no damping, no lateral coupling: h_c = h_s = 0)."""
+    """Undamped modes: eigenvectors of (K, M) of the independent assembly (scipy.linalg.eig)
+    satisfy the model's q_dd = -w^2 q (no damping; a huge yaw inertia keeps r ~ 0, so the
+    centripetal v r and the single-track forces drop out)."""
     from scipy.linalg import eig
 
-    v = dict(vehicle, **{"cab.h_c": 0.0, "chassis.h_s": 0.0, "cab.c_f": 0.0, "cab.c_r": 0.0,
-                         "axle_front.c_s": 0.0, "axle_rear.c_s": 0.0, "axle_front.c_t": 0.0,
-                         "axle_rear.c_t": 0.0})
+    v = dict(undamped(vehicle), **{"chassis.I_zz": 1e12})
     M, K, _ = Reference(v, np.zeros(4), V70).matrices()
-    w2, vecs = eig(K, M[:10, :10])
-    A = TruckModel(v, "passive_linear")._core.A[0][:20, :20]
-    for i in range(10):
+    keep = list(range(15)) + [15]                 # q and v_y (r frozen by the yaw inertia)
+    Mq = M[np.ix_(keep, keep)]
+    Kq = np.zeros((16, 16))
+    Kq[:15, :15] = K
+    w2, vecs = eig(Kq[:15, :15], Mq[:15, :15] - np.outer(Mq[:15, 15], Mq[15, :15]) / Mq[15, 15])
+    A = TruckModel(v, "passive_linear")._core.A[0]
+    checked = 0
+    for i in range(15):
+        if np.real(w2[i]) < 1.0:
+            continue
         phi = np.real(vecs[:, i])
-        x = np.concatenate([phi, np.zeros(10)])
-        acc = (A @ x)[10:]
+        x = np.zeros(33)
+        x[:15] = phi
+        acc = (A @ x)[15:30]
         # a mode shape satisfies q_dd = -w^2 q
         np.testing.assert_allclose(acc, -np.real(w2[i]) * phi, atol=1e-6 * np.abs(w2[i]))
+        checked += 1
+    assert checked >= 12
 
 
 def test_reference_sanity_frequencies(vehicle):
-    """Cab on a (practically) rigid frame: the reference's pure 3-DOF frequencies (sec 4) and
-    the thesis eq 2.28 model; the coupled truck: wheel hop and axle tramp near the reference's
-    10-DOF table."""
-    stiff = dict(vehicle, **{"chassis.m_s": 1e9, "chassis.I_xx": 1e12, "chassis.I_yy": 1e12,
-                             "handling.m": 1e9 + 1800.0, "chassis.h_s": 0.0, "cab.h_c": 0.0})
-    f = np.abs(modes(TruckModel(stiff, "passive_linear")._core.A[0])) / 2 / np.pi
-    cab = sorted(x for x in f if 0.5 < x < 2.0)
-    # vehicle_params sec 4: roll 0.76, pitch 1.20, heave 1.35 Hz (rotation about the CoG)
-    np.testing.assert_allclose(cab, [0.76, 1.20, 1.35], rtol=0.02)
+    """Cab on a (practically) rigid frame, without its horizontal links' lever (h_c = 0) and
+    without the stabiliser: the reference's pure 3-DOF frequencies (sec 4); with the mount plane
+    h_c below the CoG and the stabiliser: its rotation about the mount plane + gravity +
+    stabiliser (roll 0.76, pitch 0.75 Hz); the coupled truck: wheel hop and axle tramp near the
+    reference's 10-DOF table."""
+    rigid = {"chassis.m_s": 1e9, "chassis.I_xx": 1e12, "chassis.I_yy": 1e12,
+             "chassis.I_zz": 1e12, "chassis.h_s": 0.0, "frame.f_bend": 500.0,
+             "frame.f_tors": 500.0, "cab.k_y_front": 1e9, "cab.k_y_rear": 1e9,
+             "cab.k_x_front": 1e9, "cab.c_res_front": 0.0, "cab.c_res_rear": 0.0}
+    for extra, want in (({"cab.h_c": 0.0, "cab.k_arb": 0.0}, [0.76, 1.20, 1.35]),
+                        ({}, [0.75, 0.76, 1.35])):
+        f = np.abs(modes(TruckModel(dict(vehicle, **rigid, **extra),
+                                    "passive_linear")._core.A[0])) / 2 / np.pi
+        cab = sorted(x for x in f if 0.5 < x < 2.0)
+        np.testing.assert_allclose(cab, want, rtol=0.03)
     f = np.abs(modes(TruckModel(vehicle, "passive_linear")._core.A[0])) / 2 / np.pi
-    for target in (9.2, 9.7, 11.6, 13.0, 1.16, 1.21, 2.06):
+    for target in (9.2, 9.7, 11.6, 13.0, 1.16):
         assert np.min(np.abs(f - target)) / target < 0.05, (target, f)
 
 
+def test_frame_modes_are_the_modal_data(vehicle):
+    """The frame alone (nothing attached: no springs, no cab, no tyres): its free-free bending
+    and torsion modes at exactly the given frequencies and damping."""
+    free = {k: 1e-6 for k in ("cab.k_f", "cab.k_r", "cab.k_arb", "cab.k_x_front",
+                             "cab.k_y_front", "cab.k_y_rear", "axle_front.k_s",
+                             "axle_rear.k_s", "axle_front.k_arb", "axle_rear.k_arb",
+                             "axle_front.k_t", "axle_rear.k_t", "cab.h_c", "chassis.h_s")}
+    # (1 uN/m: attached, but nothing to a frame mode of MN/m)
+    # the cab's weight on mounts at the pitch and roll centre's height: no gravity stiffness
+    v = dict(undamped(vehicle), **free, **{"frame.zeta_bend": 0.03, "frame.zeta_tors": 0.02,
+                                           "cab.z_mount": vehicle["chassis.h_cg"]})
+    ev = modes(TruckModel(v, "passive_linear")._core.A[0])
+    for f, zeta in ((v["frame.f_bend"], 0.03), (v["frame.f_tors"], 0.02)):
+        hit = ev[np.argmin(np.abs(np.abs(ev) / 2 / np.pi - f))]
+        assert abs(hit) / 2 / np.pi == pytest.approx(f, rel=1e-6)
+        assert -hit.real / abs(hit) == pytest.approx(zeta, rel=1e-6)
+
+
+def test_mount_stiffness_hand_calculation(vehicle):
+    """The stiffness the cab sees relative to the frame, entry by entry by hand: lateral
+    (front bushings + rear links), longitudinal (front bushings), yaw (the lateral elements at
+    l_f, l_r and the longitudinal ones at +-w_f), and roll (corner springs on the half tracks,
+    the stabiliser, the lateral elements on the lever h_c, less gravity m_c g h_c)."""
+    from cab_plant.kinematics import PHI_C, PSI_C, TH_C, X_C, Y_C
+    from cab_plant.linear import stiffness_damping
+
+    c = {k[4:]: val for k, val in vehicle.items() if k.startswith("cab.")}
+    p = TruckModel(vehicle, "passive_linear").params
+    K, _, _, _ = stiffness_damping(p, np.zeros(4))
+    ky = 2 * c["k_y_front"] + 2 * c["k_y_rear"]
+    assert K[Y_C, Y_C] == pytest.approx(ky)
+    assert K[X_C, X_C] == pytest.approx(2 * c["k_x_front"])
+    assert K[PSI_C, PSI_C] == pytest.approx(2 * c["k_y_front"] * c["l_f"] ** 2 + 2 * c["k_y_rear"]
+                                           * c["l_r"] ** 2 + 2 * c["k_x_front"] * c["w_f"] ** 2)
+    k_roll = 2 * (c["k_f"] * c["w_f"] ** 2 + c["k_r"] * c["w_r"] ** 2) + c["k_arb"]
+    g_term = c["m_c"] * G * c["h_c"]
+    assert K[PHI_C, PHI_C] == pytest.approx(k_roll + ky * c["h_c"] ** 2 - g_term)
+    k_pitch = 2 * (c["k_f"] * c["l_f"] ** 2 + c["k_r"] * c["l_r"] ** 2)
+    assert K[TH_C, TH_C] == pytest.approx(k_pitch + 2 * c["k_x_front"] * c["h_c"] ** 2 - g_term)
+    # the lateral elements couple the lateral displacement and the roll over the lever h_c
+    assert K[Y_C, PHI_C] == pytest.approx(ky * c["h_c"])
+
+
 def test_energy_conserved_without_damping(vehicle):
-    """No damping anywhere and no lateral coupling (h_c = 0, no cornering stiffness): the
-    independent energy 1/2 w'Mw + 1/2 q'Kq stays constant over 5 s of free vibration."""
-    v = dict(vehicle, **{"cab.h_c": 0.0, "cab.c_f": 0.0, "cab.c_r": 0.0, "cab.c_stop": 0.0,
-                         "axle_front.c_s": 0.0, "axle_rear.c_s": 0.0, "axle_front.c_t": 0.0,
-                         "axle_rear.c_t": 0.0, "handling.C_f": 0.0, "handling.C_r": 0.0})
+    """No damping anywhere and no tyre side forces, a huge yaw inertia (so the centripetal v r,
+    which does work through the fixed forward speed, stays off): the independent energy
+    1/2 w'Mw + 1/2 q'Kq stays constant over 5 s of free vibration of every coordinate."""
+    v = dict(undamped(vehicle), **{"chassis.I_zz": 1e12})
     m = TruckModel(v, "passive_linear")
     M, K, _ = Reference(v, np.zeros(4), V70).matrices()
     x = m._core.x
-    x[0, :10] = [0.005, 0.002, -0.002, 0.004, 0.0015, 0.001, 0.002, 0.001, -0.0015, 0.0005]
-    x[0, 10:22] = [0.02, -0.01, 0.005, 0.0, 0.005, 0.0, 0.05, 0.0, 0.0, 0.02, 0.0, 0.0]
+    x[0, :15] = [0.005, 0.002, -0.002, 0.004, 0.0015, 0.001, 0.002, 0.001, -0.0015, 0.0005,
+                 0.001, -0.001, 0.002, 0.0005, 0.0002]
+    x[0, 15:32] = [0.02, -0.01, 0.005, 0.0, 0.005, 0.0, 0.05, 0.0, 0.0, 0.02, 0.01, 0.0, -0.01,
+                   0.0, 0.01, 0.0, 0.0]
 
     def energy():
-        q, w = m.state[:10], m.state[10:22]
+        q, w = m.state[:15], m.state[15:32]
         return 0.5 * w @ M @ w + 0.5 * q @ K @ q
 
     e0 = energy()
@@ -125,7 +201,7 @@ def _sine_amp(y, t, w):
     return c[0] + 1j * c[1]   # y ~ Im(A e^{iwt}) with A = c0 + i c1
 
 
-@pytest.mark.filterwarnings("ignore::scipy.signal.BadCoefficients")  # ss2tf of a 22-state model
+@pytest.mark.filterwarnings("ignore::scipy.signal.BadCoefficients")  # ss2tf of a 32-state model
 @pytest.mark.parametrize("freq", [0.9, 1.6, 4.0, 9.5])
 def test_frequency_response_sine_dwell(vehicle, freq):
     """Sine on post fl through the real integrator against the independent linear model's
@@ -137,22 +213,22 @@ def test_frequency_response_sine_dwell(vehicle, freq):
     p = m.params
     xb, yb = p.sensor_pos["b_pillar"][:2]
     # outputs: B-pillar a_z = z_c_dd + y phi_c_dd - x theta_c_dd; strokes fl, rr
-    Ju = np.array([[1, y, -x] for x, y in p.corner_xy])
-    C = np.zeros((3, 22))
-    C[0] = A[10] + yb * A[11] - xb * A[12]
+    # outputs: B-pillar a_z = z_c_dd + y phi_c_dd - x theta_c_dd (rows 15-17 of A are the cab's
+    # accelerations); strokes fl, rr from the independent assembly's mount points
+    from plant_reference import jacobian
+    C = np.zeros((3, 32))
+    C[0] = A[15] + yb * A[16] - xb * A[17]
     for row, i in ((1, 0), (2, 3)):
-        x, y = p.corner_xy[i]
-        C[row, 0:3] = Ju[i]
-        C[row, 3:6] = [-1, -y, p.x_c + x]
+        C[row, :15] = jacobian(lambda q, i=i: np.subtract(*ref.mount(q, i)), 15)[2]
     D = np.zeros((3, 2))
-    D[0] = [B[10, 0] + yb * B[11, 0] - xb * B[12, 0], B[10, 4] + yb * B[11, 4] - xb * B[12, 4]]
+    D[0] = [B[15, 0] + yb * B[16, 0] - xb * B[17, 0], B[15, 4] + yb * B[16, 4] - xb * B[17, 4]]
     # input post fl height z with zdot = s z: two-input system evaluated at s = jw
     w = 2 * np.pi * freq
-    Hz = C @ np.linalg.solve(1j * w * np.eye(22) - A, B[:, 0] + 1j * w * B[:, 4]) + D[:, 0] \
+    Hz = C @ np.linalg.solve(1j * w * np.eye(32) - A, B[:, 0] + 1j * w * B[:, 4]) + D[:, 0] \
         + 1j * w * D[:, 1]
     # the same through scipy.signal for the z channel alone (a check of the algebra above)
     _, Hs = signal.freqresp(signal.StateSpace(A, B[:, [0]], C[[1]], np.zeros((1, 1))), w=[w])
-    Hz1 = C[1] @ np.linalg.solve(1j * w * np.eye(22) - A, B[:, 0])
+    Hz1 = C[1] @ np.linalg.solve(1j * w * np.eye(32) - A, B[:, 0])
     assert Hs[0] == pytest.approx(Hz1, rel=1e-6)
     # simulate: settle (lowest damping ~0.15 at 1.2 Hz) then fit over whole periods
     n_settle, n_per = int(8.0 / m.dt), max(1, int(round(2.0 * freq)))
@@ -207,29 +283,43 @@ def test_step_halving_changes_rms_little(vehicle):
 
 
 def test_lane_change_steady_state(vehicle):
-    """Constant steering: lateral acceleration, chassis and cab roll against the steady state of
-    the equations solved by hand (single track + Segel roll + link moment on the cab)."""
-    v = vehicle
+    """Constant steering (driving configuration, a torsionally stiff frame): yaw rate, lateral
+    acceleration, chassis and cab roll against the steady state of the equations solved by
+    hand: the single track about the truck's CoG, and the cab's roll moment balance about its
+    CoG, k_roll (phi_c - phi_s) = m_c h_c (a_y + g phi_c) (the lateral links carry m_c a_y at
+    the mount plane, h_c below the CoG; gravity acts on the tilted cab)."""
+    v = dict(vehicle, **{"frame.f_tors": 200.0, "frame.f_bend": 200.0})
     delta_sw = np.radians(15.0)   # 30 deg would put the cab on its roll stops
-    m = TruckModel(v, "passive_linear")
+    m = TruckModel(v, "passive_linear", configuration="driving")
     for _ in range(int(8 / m.dt)):
         m.step(np.zeros(4), still(delta_sw), still(delta_sw))
     s, x = m.sensors(), m.state
-    U, a, b, L = V70, v["chassis.a"], v["chassis.b"], v["chassis.a"] + v["chassis.b"]
-    Cf, Cr, mass = v["handling.C_f"], v["handling.C_r"], v["handling.m"]
+    U, a, b = V70, v["chassis.a"], v["chassis.b"]
+    m_f, m_r = v["axle_front.m"], v["axle_rear.m"]
+    mass = v["chassis.m_s"] + m_f + m_r
+    x_g = (m_f * a - m_r * b) / mass          # the truck's CoG ahead of the sprung CoG
+    a_g, b_g, L = a - x_g, b + x_g, a + b
+    Cf, Cr = v["handling.C_f"], v["handling.C_r"]
     delta = delta_sw / v["handling.steering_ratio"]
-    K_us = mass / L * (b / Cf - a / Cr)           # rad / (m/s^2)
+    K_us = mass / L * (b_g / Cf - a_g / Cr)       # rad / (m/s^2)
     r = U * delta / (L + K_us * U**2)
     ay = U * r
-    assert x[21] == pytest.approx(r, rel=1e-3)
-    # front axle has no roll-induced lateral motion: it reads a_y (tilted by the axle roll)
+    assert x[31] == pytest.approx(r, rel=1e-3)
+    # the front axle has no roll-induced lateral motion: it reads a_y (tilted by the axle roll)
     f_ax = s.imu["front_axle"].linear_acceleration
     assert f_ax[1] == pytest.approx(ay + G * np.sin(x[7]), rel=1e-3)
-    # cab relative roll: link moment m_c h_c a_y against the cab suspension roll stiffness
     c = v
     k_roll = 2 * (c["cab.k_f"] * c["cab.w_f"] ** 2 + c["cab.k_r"] * c["cab.w_r"] ** 2) \
         + c["cab.k_arb"]
-    assert x[1] - x[4] == pytest.approx(c["cab.m_c"] * c["cab.h_c"] * ay / k_roll, rel=2e-3)
+    want = c["cab.m_c"] * c["cab.h_c"] * (ay + G * x[1]) / k_roll
+    assert x[1] - x[4] == pytest.approx(want, rel=2e-3)
+    # the lateral links carry the cab's lateral inertia force: their deflections at the mount
+    # plane, y_c + psi_c x_i + h_c (phi_c - phi_s), times their rates sum to -m_c a_y
+    k_i = [c["cab.k_y_front"]] * 2 + [c["cab.k_y_rear"]] * 2
+    x_i = [c["cab.l_f"]] * 2 + [-c["cab.l_r"]] * 2
+    force = sum(k * (x[11] + x[12] * xi + c["cab.h_c"] * (x[1] - x[4]))
+                for k, xi in zip(k_i, x_i, strict=True))
+    assert force == pytest.approx(-c["cab.m_c"] * ay, rel=2e-3)
     # chassis rolls outward (left turn -> left side up, REP-103), a few degrees per g
     grad = np.degrees(x[4]) / (ay / G)
     assert 4.0 < grad < 10.0

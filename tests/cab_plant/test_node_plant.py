@@ -9,6 +9,7 @@ import math
 import signal
 import subprocess
 
+import numpy as np
 import pytest
 from conftest import BIN, wait_for
 from diagnostic_msgs.msg import DiagnosticArray
@@ -16,8 +17,11 @@ from rosgraph_msgs.msg import Clock
 from rosutil import TestNode
 from sensor_msgs.msg import Imu, JointState
 
+from cab_plant.hardware import Hardware
+from cab_plant.params import truck_params
 from cabrig_common import names, qos
 from cabrig_common.msgs import from_ns, joint_state, to_ns
+from cabrig_common.vehicle import load_vehicle
 
 DT_NS = names.DT_NS
 LOOKAHEAD = 20
@@ -198,8 +202,9 @@ def test_invalid_commands_hold_then_failsafe(nodes, peer):
 
     bad = {60: short, 61: unknown}  # two alone: held
     bad |= {k: nan for k in range(100, 140)}  # forty in a row: fail-safe after failsafe_after
+    # the ideal actuator applies exactly what it holds (no lag, friction or damping)
     p, proc = run_lockstep(nodes, peer, {"duration": 0.45, "failsafe_after": 4,
-                                         "step_timeout": SLOW},
+                                         "step_timeout": SLOW, "hardware_front": "active_ideal"},
                            command=constant(bad))
     assert proc.wait(60) == 0, nodes.output(proc)
     assert wait_for(lambda: p.diagnostics().get("steps") == "180", 5)
@@ -208,15 +213,19 @@ def test_invalid_commands_hold_then_failsafe(nodes, peer):
     assert d["rejected_commands.wrong_length"] == "1"
     assert d["rejected_commands.unknown_names"] == "1"
     assert d["failsafe_count"] == "1" and d["timeouts"] == "0", d
-    applied = {to_ns(m.header.stamp) // DT_NS: list(m.effort)
-               for m in p.tn.messages(names.DAMPER_APPLIED)}
+    msgs = {to_ns(m.header.stamp) // DT_NS: m for m in p.tn.messages(names.DAMPER_APPLIED)}
+    applied = {k: list(m.effort) for k, m in msgs.items()}
     held = [applied[k] for k in (61, 62, 101, 102, 103)]  # force at t_k after the step from k-1
     for f in held:
-        assert f == pytest.approx([F_CMD] * 4, abs=40), held
-    # from the 4th NaN (step 103) the dampers are fail-safe: the actuators no longer hold F_CMD
-    assert all(abs(applied[139][i] - F_CMD) > 200 for i in range(4)), applied[139]
+        assert f == pytest.approx([F_CMD] * 4, abs=1e-9), held
+    # from the 4th NaN (step 103) the dampers are fail-safe: the ideal actuators give the
+    # passive curve's force at their relative velocity instead of F_CMD
+    hw = Hardware([truck_params(load_vehicle())], "active_ideal")
+    curve = hw.passive_force(np.array([msgs[139].velocity]))[0]
+    assert applied[139] == pytest.approx(list(curve), abs=1e-9)
+    assert all(abs(applied[139][i] - F_CMD) > 50 for i in range(4)), applied[139]
     # valid commands again: back under command
-    assert applied[179] == pytest.approx([F_CMD] * 4, abs=40)
+    assert applied[179] == pytest.approx([F_CMD] * 4, abs=1e-9)
 
 
 def test_lockstep_timeout_and_starvation_failsafe(nodes, peer):

@@ -19,11 +19,11 @@ from cab_plant.params import truck_params
 
 class TruckBatch:
     """N variants: `vehicles` is a list of flat vehicle dicts (cabrig_common.vehicle), one per
-    variant. Hardware kinds and speed are common to all variants."""
+    variant. Hardware kinds, speed and configuration (rig, driving) are common to all."""
 
     def __init__(self, vehicles: list[dict], hardware_front: str = "passive",
                  hardware_rear: str | None = None, *, speed: float = 70 / 3.6,
-                 substeps: int = 1, stop_substeps: int = 8):
+                 substeps: int = 1, stop_substeps: int = 8, configuration: str = "rig"):
         if not isinstance(vehicles, (list, tuple)) or not vehicles:
             raise ValueError("vehicles must be a non-empty list of flat vehicle dicts")
         hardware_rear = hardware_front if hardware_rear is None else hardware_rear
@@ -32,7 +32,7 @@ class TruckBatch:
         params = []
         for i, v in enumerate(vehicles):
             try:
-                params.append(truck_params(v))
+                params.append(truck_params(v, configuration))
             except ValueError as exc:
                 raise ValueError(f"variant {i}: {exc}") from exc
         shared = all(v == vehicles[0] for v in vehicles[1:])

@@ -13,16 +13,8 @@ import numpy as np
 
 from cab_plant import kernel
 from cab_plant.hardware import Hardware, check_kind
-from cab_plant.linear import (
-    IDX_PSI,
-    NQ,
-    NU_ROAD,
-    NX,
-    continuous,
-    discretise,
-    lower_jacobian,
-    upper_jacobian,
-)
+from cab_plant.kinematics import NQ, NW, PHI_C, PHI_F, PSI_C, TH_C, Z_F, Kinematics, R, e
+from cab_plant.linear import IDX_PSI, NU_ROAD, NX, continuous, discretise, mount_deflections
 from cab_plant.params import IMU_NAMES, G, TruckParams
 from cabrig_common.names import DT  # s, the output step (2.5 ms)
 
@@ -64,16 +56,16 @@ class Core:
         # [stroke, rel_v] = x @ Srel
         Srel = np.zeros((self.n, NX, 8))
         for i, p in enumerate(params):
-            Jrel = upper_jacobian(p) - lower_jacobian(p)
-            Srel[i, :NQ, :4] = Jrel.T
-            Srel[i, NQ:2 * NQ, 4:8] = Jrel.T
+            Jrel = mount_deflections(Kinematics(p))[2]        # (4, NW) vertical
+            Srel[i, :NQ, :4] = Jrel[:, :NQ].T
+            Srel[i, NQ:NQ + NW, 4:8] = Jrel.T
         self._Srel = _common(Srel)
         self._z = np.zeros((self.n, kernel.NZ))   # [x, u0, u1, F] work buffer
         # sensor outputs y = [x, u_road, F] @ Y, with dw/dt = [x, u_road, F] @ Acc inside
         Y = []
         for i, (a, b) in enumerate(AB):
             S = sensor_matrix(params[i], self.speed)
-            Acc = np.hstack([a[NQ:NQ + 12], b[NQ:NQ + 12]]).T          # (36, 12)
+            Acc = np.hstack([a[NQ:NQ + NW], b[NQ:NQ + NW]]).T        # (NX + NU, NW)
             Y.append(np.vstack([S[:NX], np.zeros((NU_ROAD + 4, S.shape[1]))]) + Acc @ S[NX:])
         self._Y = _common(np.stack(Y))
         self._stop = np.array([[p.cab[k] for k in ("stop_clearance", "k_stop",
@@ -174,51 +166,44 @@ IMU_ROWS = ("ax", "ay", "az", "phi_dot", "theta_dot", "r", "phi", "theta", "phi/
 
 
 def sensor_matrix(p: TruckParams, speed: float) -> np.ndarray:
-    """(35, 16 + 11 * 5): [x (23), dw/dt (12)] -> upper_z, upper_v, lower_z, lower_v (4 each) and,
-    per IMU (rows IMU_ROWS, each over the IMUs): the point acceleration in the heading frame
-    (small rotations), the body's rates, its angles and the half angles of its orientation."""
+    """(NX + NW, 16 + 11 * 5): [x, dw/dt] -> upper_z, upper_v, lower_z, lower_v (4 each) and,
+    per IMU (rows IMU_ROWS, each over the IMUs): the point acceleration in the heading frame (the
+    point's map on dw/dt, plus v r laterally: cab_plant.kinematics), the body's rates, its angles
+    and the half angles of its orientation (small rotations)."""
+    kin = Kinematics(p)
     k = len(IMU_NAMES)
     nr = len(IMU_ROWS)
-    S = np.zeros((NX + 12, 16 + nr * k))
-    Ju, Jl = upper_jacobian(p), lower_jacobian(p)
-    S[:NQ, 0:4], S[NQ:2 * NQ, 4:8] = Ju.T, Ju.T
-    S[:NQ, 8:12], S[NQ:2 * NQ, 12:16] = Jl.T, Jl.T
-    W = NX          # row of dw/dt[0] in [x, dw/dt]
-    R = NQ + 11     # row of the yaw rate r in x
+    S = np.zeros((NX + NW, 16 + nr * k))
+    for i in range(4):
+        for col, V in ((i, kin.mount(i)[0]), (8 + i, kin.mount(i)[1])):
+            S[:NQ, col] = V[2, :NQ]
+            S[NQ:NQ + NW, col + 4] = V[2]
     ax, ay, az, phid, thd, r, phi, th, phi2, th2, psi2 = range(nr)
     for i, name in enumerate(IMU_NAMES):
-        col = [16 + row * k + i for row in range(nr)]
-        px, py, pz = p.sensor_pos[name]
-        a = np.zeros((NX + 12, nr))
-        a[W + 10, ay] = 1.0                 # a_y of the roll axis: v_y_dot + v r
-        a[R, ay] = speed
-        a[R, r] = 1.0
+        pos = p.sensor_pos[name]
         if name in ("b_pillar", "floor_front_right", "cab_cog"):
-            a[W + 0, az], a[W + 1, az], a[W + 2, az] = 1.0, py, -px
-            a[W + 11, ay] = p.x_c + px
-            a[W + 4, ay] = -p.h_m           # the mount plane moves with the frame roll
-            a[W + 1, ay] = -pz
-            a[W + 5, ax] = p.cab["z_mount"] - p.h_cg
-            a[W + 2, ax] = pz
-            ang = (1, 2)
+            V = kin.cab_point(pos)
+            rates = (e(PHI_C), e(TH_C), e(PSI_C) + e(R))
+            heading = e(PSI_C)
         elif name == "chassis_cog":
-            a[W + 3, az], a[W + 4, az], a[W + 5, az] = 1.0, py, -px
-            a[W + 11, ay] = px
-            a[W + 4, ay] = -(pz + p.h_s)
-            a[W + 5, ax] = pz
-            ang = (4, 5)
+            V = kin.frame_point(pos[0], pos[1], p.h_cg + pos[2])
+            rates = (kin.frame_roll(pos[0]), kin.frame_pitch(pos[0]), e(R))
+            heading = np.zeros(NW)
         else:  # front_axle: the axle's heave and roll, the truck's heading, no pitch
-            a[W + 6, az], a[W + 7, az] = 1.0, py
-            a[W + 11, ay] = p.a + px
-            a[W + 7, ay] = -pz
-            ang = (7, None)
-        a[W + 11, ax] = -py
-        for angle, half, rate, idx in ((phi, phi2, phid, ang[0]), (th, th2, thd, ang[1])):
-            if idx is not None:
-                a[idx, angle], a[idx, half] = 1.0, 0.5
-                a[NQ + idx, rate] = 1.0
-        a[IDX_PSI, psi2] = 0.5
-        S[:, col] = a
+            V = kin.axle_point(p.a + pos[0], pos[1], Z_F, pos[2])
+            rates = (e(PHI_F), np.zeros(NW), e(R))
+            heading = np.zeros(NW)
+        a = np.zeros((NX + NW, nr))
+        a[NX:, [ax, ay, az]] = V.T
+        a[NQ + R, ay] += speed                      # centripetal v r
+        for row, rate in zip((phid, thd, r), rates, strict=True):
+            a[NQ:NQ + NW, row] = rate
+        for row, half, rate in ((phi, phi2, rates[0]), (th, th2, rates[1])):
+            a[:NQ, row] = rate[:NQ]
+            a[:NQ, half] = 0.5 * rate[:NQ]
+        a[:NQ, psi2] = 0.5 * heading[:NQ]
+        a[IDX_PSI, psi2] += 0.5
+        S[:, [16 + row * k + i for row in range(nr)]] = a
     return S
 
 

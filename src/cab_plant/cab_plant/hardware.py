@@ -14,11 +14,15 @@ Kinds (selectable per run and per axle of the cab, front/rear):
                      (c_min = 0, no c_max, no lag)
   active             F = actuator force (command limited to +-f_max, first-order lag at the
                      bandwidth) + c_parallel damping
+  active_ideal       the thesis's ideal actuator: F = command (no limit, no lag, no damping)
+passive, semi_active and active also have seal friction -f_friction tanh(v_rel / v_friction)
+(the low-speed characteristic); the ideal kinds have none.
 Fail-safe (stale or invalid commands, `failsafe=True`):
   passive, passive_linear  unchanged
   semi_active        valve de-energised: c -> c_failsafe_front/rear (firm), through the valve lag
   semi_active_ideal  fixed linear damping c_failsafe_front/rear
   active             the actuator tracks the passive-curve force of the current velocity
+  active_ideal       the passive-curve force of the current velocity
 """
 
 import numpy as np
@@ -27,7 +31,10 @@ from cab_plant import kernel
 from cab_plant.params import TruckParams
 from cabrig_common.damper_curve import extend_curve
 
-KINDS = ("passive", "passive_linear", "semi_active", "semi_active_ideal", "active")
+KINDS = ("passive", "passive_linear", "semi_active", "semi_active_ideal", "active", "active_ideal")
+# the seal friction of each kind (hardware key, or None for the passive damper's own per side)
+_FRICTION = {"passive": None, "semi_active": "semi_active.f_friction",
+             "active": "active.f_friction"}
 # the hardware parameter columns of cab_plant.kernel, from the vehicle description ({s} = side)
 _PARAM_KEYS = {
     kernel.C_MIN: "semi_active.c_min", kernel.C_MAX: "semi_active.c_max",
@@ -64,6 +71,11 @@ class Hardware:
                 for col, key in _PARAM_KEYS.items():
                     row[col] = p.hw[key.format(s=side)]
                 row[kernel.TAU_ACT] = 1.0 / (2.0 * np.pi * p.hw["active.bandwidth"])
+                row[kernel.V_FRIC] = p.friction[2]
+                kind = (front, front, rear, rear)[c]
+                if kind in _FRICTION:
+                    key = _FRICTION[kind]
+                    row[kernel.F_FRIC] = p.friction[c >= 2] if key is None else p.hw[key]
             curves.append([extend_curve(*p.damper_curves[c >= 2]) for c in range(4)])
         length = max(len(v) for row in curves for v, _ in row)
         self.TX, self.TF = np.zeros((2, n, 4, length))

@@ -24,10 +24,12 @@ from numba import njit, prange
 from cab_plant.linear import NU_F, NU_ROAD, NX
 from cab_plant.params import IMU_NAMES
 
-PASSIVE, PASSIVE_LINEAR, SEMI_ACTIVE, SEMI_ACTIVE_IDEAL, ACTIVE = range(5)
-# hardware parameter columns; C_NOM = damping handled in the linear model
-C_LIN, C_MIN, C_MAX, TAU_VALVE, C_FS, C_FS_IDEAL, F_MAX, TAU_ACT, C_PAR, C_NOM = range(10)
-NPAR = 10
+PASSIVE, PASSIVE_LINEAR, SEMI_ACTIVE, SEMI_ACTIVE_IDEAL, ACTIVE, ACTIVE_IDEAL = range(6)
+# hardware parameter columns; C_NOM = damping handled in the linear model, F_FRIC / V_FRIC the
+# seal friction and its regularisation velocity
+(C_LIN, C_MIN, C_MAX, TAU_VALVE, C_FS, C_FS_IDEAL, F_MAX, TAU_ACT, C_PAR, C_NOM, F_FRIC,
+ V_FRIC) = range(12)
+NPAR = 12
 ST_C, ST_F_ACT, ST_F_CMD = range(3)
 NZ = NX + 2 * NU_ROAD + NU_F
 N_IMU = len(IMU_NAMES)
@@ -64,6 +66,12 @@ def curve(v, tx, tf, n):
 
 
 @njit(cache=True)
+def friction(P, i, c, v):
+    """Seal friction of corner c (variant i): -F_FRIC tanh(v / V_FRIC), N (0 for ideal kinds)."""
+    return -P[i, c, F_FRIC] * math.tanh(v / P[i, c, V_FRIC])
+
+
+@njit(cache=True)
 def _lag(tau, h):
     """Exact first-order lag over h: x(h) = target + (x0 - target) e, mean over h =
     target + (x0 - target) mean."""
@@ -78,9 +86,11 @@ def hold(kind, P, S, TX, TF, TN, i, c, cmd, v, failsafe, h):
     step). (Arrays and indices rather than views: a view costs reference counting.)"""
     S[i, c, ST_F_CMD] = cmd
     if kind == PASSIVE:
-        return curve(v, TX[i, c], TF[i, c], TN[i, c]) + P[i, c, C_LIN] * v
+        return curve(v, TX[i, c], TF[i, c], TN[i, c]) + P[i, c, C_LIN] * v + friction(P, i, c, v)
     if kind == PASSIVE_LINEAR:
         return 0.0
+    if kind == ACTIVE_IDEAL:
+        return curve(v, TX[i, c], TF[i, c], TN[i, c]) if failsafe else cmd
     if kind == SEMI_ACTIVE_IDEAL:
         if failsafe:
             return -P[i, c, C_FS_IDEAL] * v
@@ -95,13 +105,13 @@ def hold(kind, P, S, TX, TF, TN, i, c, cmd, v, failsafe, h):
         e, mean = _lag(P[i, c, TAU_VALVE], h)
         dc = S[i, c, ST_C] - target
         S[i, c, ST_C] = target + dc * e
-        return -(target + dc * mean - P[i, c, C_NOM]) * v
+        return -(target + dc * mean - P[i, c, C_NOM]) * v + friction(P, i, c, v)
     target = curve(v, TX[i, c], TF[i, c], TN[i, c]) if failsafe else cmd
     target = min(max(target, -P[i, c, F_MAX]), P[i, c, F_MAX])
     e, mean = _lag(P[i, c, TAU_ACT], h)
     df = S[i, c, ST_F_ACT] - target
     S[i, c, ST_F_ACT] = target + df * e
-    return target + df * mean
+    return target + df * mean + friction(P, i, c, v)
 
 
 @njit(cache=True)
@@ -109,16 +119,18 @@ def applied(kind, P, TX, TF, TN, i, S, r, c, failsafe, v):
     """Corner c: the force its hardware (parameters of variant i) produces at relative velocity
     v in the state S[r, c]."""
     if kind == PASSIVE:
-        return curve(v, TX[i, c], TF[i, c], TN[i, c])
+        return curve(v, TX[i, c], TF[i, c], TN[i, c]) + friction(P, i, c, v)
     if kind == PASSIVE_LINEAR:
         return -P[i, c, C_LIN] * v
     if kind == SEMI_ACTIVE_IDEAL:
         if failsafe:
             return -P[i, c, C_FS_IDEAL] * v
         return S[r, c, ST_F_CMD] if S[r, c, ST_F_CMD] * v < 0.0 else 0.0
+    if kind == ACTIVE_IDEAL:
+        return curve(v, TX[i, c], TF[i, c], TN[i, c]) if failsafe else S[r, c, ST_F_CMD]
     if kind == SEMI_ACTIVE:
-        return -S[r, c, ST_C] * v
-    return S[r, c, ST_F_ACT] - P[i, c, C_PAR] * v
+        return -S[r, c, ST_C] * v + friction(P, i, c, v)
+    return S[r, c, ST_F_ACT] - P[i, c, C_PAR] * v + friction(P, i, c, v)
 
 
 @njit(cache=True)

@@ -1,151 +1,146 @@
 """The linear part of the truck model: mass, stiffness and damping, state space, discretisation.
 
-Coordinates q (REP-103, from static equilibrium), index:
-  0 z_c, 1 phi_c, 2 theta_c   cab heave at its CoG, roll and pitch about its CoG (thesis sec 2.4)
-  3 z_s, 4 phi_s, 5 theta_s   sprung frame: heave at the sprung CoG, roll about the roll axis
-                              (h_s below the CoG), pitch about the CoG
-  6 z_f, 7 phi_f              front axle heave and roll
-  8 z_r, 9 phi_r              rear axle heave and roll
-Generalised velocities w = [dq/dt (10), v_y, r]: lateral velocity of the roll axis and yaw rate
-(single-track model with sprung roll). State x = [q (10), w (12), psi] (23), psi = heading.
-Inputs u = [z_post (4), zdot_post (4), steering-wheel angle, F (4)]: post heights/velocities
-fl fr rl rr, and the cab corner forces not in the linear part (+ up on the cab, - on the chassis).
+Coordinates and generalised velocities: cab_plant.kinematics (q (15), w = [dq/dt, v_y, r]
+(17)). State x = [q, w, psi] (33), psi = heading. Inputs u = [z_post (4), zdot_post (4),
+steering-wheel angle, F (4)]: post heights/velocities fl fr rl rr, and the cab corner forces
+not in the linear part (+ up on the cab, - on the frame).
+
+Assembly (Kane's method on the small-motion maps of cab_plant.kinematics): the mass matrix is
+the sum over the rigid bodies of m V'V + W' I W (V the CoG map, W the rate map), plus the modal
+masses of the frame's bending and torsion; every spring and damper adds k d'd with d the map of
+its deflection; gravity adds the geometric stiffness of the loads carried above or below the
+points the bodies rotate about; the forward speed v adds the centripetal m v r of every body.
 """
 
 import numpy as np
 from scipy.linalg import expm
 
+from cab_plant.kinematics import NQ, NW, PHI_C, Q_B, Q_T, TH_C, VY, Kinematics, R, e
 from cab_plant.params import G, TruckParams
 
-NQ, NW, NX = 10, 12, 23
+NX = NQ + NW + 1
 NU_ROAD = 9     # post z (4), post zdot (4), steering (1): first-order hold
 NU_F = 4        # corner forces: zero-order hold
 NU = NU_ROAD + NU_F
-IDX_PSI = 22
+IDX_PSI = NX - 1
 
 
-def _e(i: int) -> np.ndarray:
-    v = np.zeros(NQ)
-    v[i] = 1.0
-    return v
+def mount_deflections(kin: Kinematics) -> np.ndarray:
+    """(3, 4, NW): x, y, z deflection maps (upper minus lower mount) of the four cab corners."""
+    out = np.empty((3, 4, NW))
+    for i in range(4):
+        upper, lower = kin.mount(i)
+        out[:, i] = upper - lower
+    return out
 
 
-def upper_jacobian(p: TruckParams) -> np.ndarray:
-    """(4, 10): cab-side mount heights from q (thesis eq 2.21 in REP-103: z + y phi - x theta)."""
-    x, y = p.corner_xy[:, 0], p.corner_xy[:, 1]
-    return np.array([_e(0) + y[i] * _e(1) - x[i] * _e(2) for i in range(4)])
-
-
-def lower_jacobian(p: TruckParams) -> np.ndarray:
-    """(4, 10): chassis-side mount heights from q."""
-    x, y = p.x_c + p.corner_xy[:, 0], p.corner_xy[:, 1]
-    return np.array([_e(3) + y[i] * _e(4) - x[i] * _e(5) for i in range(4)])
-
-
-def frame_inertia(p: TruckParams) -> tuple[float, float, float]:
-    """Frame-only heave mass, roll inertia about the roll axis and pitch inertia about the sprung
-    CoG: the sprung values minus the rigid cab, plus the cab's horizontal inertia carried by the
-    links at the mount plane (the cab follows the chassis horizontally at mount height)."""
-    c = p.cab
-    m_c = c["m_c"]
-    m_fr = p.m_s - m_c
-    I_x = (p.I_xx + p.m_s * p.h_s**2 - c["J_xx"] - m_c * (p.z_cc + p.h_s) ** 2
-           + m_c * p.h_m**2)
-    z_mp = c["z_mount"] - p.h_cg
-    I_y = p.I_yy - c["J_yy"] - m_c * (p.x_c**2 + p.z_cc**2) + m_c * z_mp**2
-    return m_fr, I_x, I_y
-
-
-def lateral_static_moment(p: TruckParams) -> float:
-    """kg m, the first moment about the roll axis of the mass that moves laterally with frame
-    roll: the frame above the roll axis plus the cab at its mount plane."""
-    m_c = p.cab["m_c"]
-    return p.m_s * p.h_s - m_c * (p.z_cc + p.h_s) + m_c * p.h_m
-
-
-def mass_matrix(p: TruckParams) -> np.ndarray:
-    """(12, 12) generalised mass for w (not symmetric: the link moment on the cab)."""
-    c = p.cab
-    m_c, h_c = c["m_c"], c["h_c"]
-    m_fr, I_x, I_y = frame_inertia(p)
-    S = lateral_static_moment(p)
+def mass_matrix(p: TruckParams, kin: Kinematics | None = None) -> np.ndarray:
+    """(NW, NW) generalised mass, symmetric positive definite."""
+    kin = kin or Kinematics(p)
     M = np.zeros((NW, NW))
-    M[0, 0], M[1, 1], M[2, 2] = m_c, c["J_xx"], c["J_yy"]
-    M[3, 3], M[4, 4], M[5, 5] = m_fr, I_x, I_y
-    M[3, 5] = M[5, 3] = m_c * p.x_c       # frame CoG lies behind the sprung CoG by m_c x_c / m_fr
-    M[6, 6], M[7, 7], M[8, 8], M[9, 9] = p.front.m, p.front.J_xx, p.rear.m, p.rear.J_xx
-    M[10, 10], M[11, 11] = p.m_tot, p.I_zz
-    M[10, 4] = M[4, 10] = -S              # Segel coupling: m a_y - S phi_dd, I phi_dd - S a_y
-    # Link force at the mount plane, h_c below the cab CoG: roll moment m_c h_c a_y,mount on the
-    # cab, a_y,mount = v_y_dot + v r + x_c r_dot - h_m phi_s_dd.
-    M[1, 10] -= m_c * h_c
-    M[1, 11] -= m_c * h_c * p.x_c
-    M[1, 4] += m_c * h_c * p.h_m
+    for m, inertia, V, W in kin.bodies():
+        M += m * V.T @ V + W.T @ (inertia[:, None] * W)
+    M[Q_B, Q_B] += p.frame["m_bend"]
+    M[Q_T, Q_T] += p.frame["J_tors"]
     return M
 
 
-def stiffness_damping(p: TruckParams, c_nom: np.ndarray):
-    """Kq (10, 10), Cq (10, 10) and the road input matrices Kr (10, 4), Cr (10, 4) from the
-    springs and dampers (c_nom (4,): the linear part of each cab damper)."""
+def _geometric_stiffness(p: TruckParams, kin: Kinematics) -> np.ndarray:
+    """(NQ, NQ) gravity's first-order effect (second-order potential) of the vertical loads on
+    the cab and the frame: a load F_z (+ up) at a point p_z above the point its body rotates
+    about adds F_z p_z to the body's roll and pitch stiffness (the cab hangs its weight on mounts
+    h_c below its CoG: -m_c g h_c; the frame carries its own weight and the cab's above its roll
+    axis). The axles' loads act at the roll and pitch centres (Segel's single-track model)."""
+    c, fr = p.cab, p.frame_body
+    K = np.zeros((NQ, NQ))
+    for angle in (PHI_C, TH_C):
+        K[angle, angle] -= c["m_c"] * G * c["h_c"]
+    share = np.array([p.cab["l_r"]] * 2 + [p.cab["l_f"]] * 2) / (2 * (c["l_f"] + c["l_r"]))
+    loads = [(-fr["m"] * G, fr["x"], p.h_cg + fr["z"], False)]
+    loads += [(-c["m_c"] * G * share[i], p.x_c + p.corner_xy[i, 0], c["z_mount"], True)
+              for i in range(4)]
+    for f_z, X, Z, flex in loads:
+        roll = kin.frame_roll(X, flex)[:NQ]
+        pitch = kin.frame_pitch(X, flex)[:NQ]
+        K += f_z * (Z - kin.h_ra) * np.outer(roll, roll)
+        K += f_z * (Z - p.h_cg) * np.outer(pitch, pitch)
+    return K
+
+
+def stiffness_damping(p: TruckParams, c_nom: np.ndarray, kin: Kinematics | None = None):
+    """Kq (NQ, NQ), Cq (NQ, NQ) and the road input matrices Kr (NQ, 4), Cr (NQ, 4) from the
+    springs and dampers (c_nom (4,): the linear part of each cab damper's hardware)."""
+    kin = kin or Kinematics(p)
     Kq, Cq = np.zeros((NQ, NQ)), np.zeros((NQ, NQ))
     Kr, Cr = np.zeros((NQ, 4)), np.zeros((NQ, 4))
     c = p.cab
-    Ju, Jl = upper_jacobian(p), lower_jacobian(p)
-    k_cab = np.array([c["k_f"], c["k_f"], c["k_r"], c["k_r"]])
+
+    def element(d: np.ndarray, k: float, damping: float) -> None:
+        d = d[:NQ]
+        Kq[:] += k * np.outer(d, d)
+        Cq[:] += damping * np.outer(d, d)
+
+    dx, dy, dz = mount_deflections(kin)
     for i in range(4):
-        d = Ju[i] - Jl[i]
-        Kq += k_cab[i] * np.outer(d, d)
-        Cq += c_nom[i] * np.outer(d, d)
-    d = _e(1) - _e(4)
-    Kq += c["k_arb"] * np.outer(d, d)
-    for ax, iz, iphi, posts in ((p.front, 6, 7, (0, 1)), (p.rear, 8, 9, (2, 3))):
-        for side in (1.0, -1.0):     # left (+y), right
-            for k, y, mat in ((ax.k_s, ax.s, Kq), (ax.c_s, ax.d, Cq)):
-                d = _e(3) + side * y * _e(4) - ax.x * _e(5) - _e(iz) - side * y * _e(iphi)
-                mat += k * np.outer(d, d)
-            d = _e(iz) + side * 0.5 * ax.track * _e(iphi)
-            post = posts[0] if side > 0 else posts[1]
-            Kq += ax.k_t * np.outer(d, d)
-            Cq += ax.c_t * np.outer(d, d)
+        side = "front" if i < 2 else "rear"
+        element(dz[i], c[f"k_{side[0]}"], c_nom[i] + c[f"c_res_{side}"])
+        element(dy[i], c[f"k_y_{side}"], c[f"c_y_{side}"])
+        if side == "front":
+            element(dx[i], c["k_x_front"], c["c_x_front"])
+    x_front = p.x_c + c["l_f"]
+    element(e(PHI_C) - kin.frame_roll(x_front), c["k_arb"], 0.0)
+    for ax, iz, posts in ((p.front, 6, (0, 1)), (p.rear, 8, (2, 3))):
+        for side, post in zip((1.0, -1.0), posts, strict=True):
+            for k, damping, y in ((ax.k_s, 0.0, ax.s), (0.0, ax.c_s, ax.d)):
+                frame = kin.frame_point(ax.x, side * y, kin.h_ra)[2]
+                element(frame - kin.axle_point(ax.x, side * y, iz)[2], k, damping)
+            d = kin.axle_point(ax.x, side * 0.5 * ax.track, iz)[2][:NQ]
+            element(d, ax.k_t, ax.c_t)
             Kr[:, post] += ax.k_t * d
             Cr[:, post] += ax.c_t * d
-        d = _e(4) - _e(iphi)
-        Kq += ax.k_arb * np.outer(d, d)
-    S_g = p.m_s * p.h_s - p.cab["m_c"] * (p.z_cc + p.h_s)  # frame mass moment above roll axis
-    Kq[4, 4] -= S_g * G
+        element(kin.frame_roll(ax.x) - e(iz + 1), ax.k_arb, 0.0)
+    fm = p.frame
+    for iq, mass, f, zeta in ((Q_B, fm["m_bend"], fm["f_bend"], fm["zeta_bend"]),
+                              (Q_T, fm["J_tors"], fm["f_tors"], fm["zeta_tors"])):
+        omega = 2 * np.pi * f
+        Kq[iq, iq] += mass * omega**2
+        Cq[iq, iq] += 2 * zeta * mass * omega
+    Kq += _geometric_stiffness(p, kin)
     return Kq, Cq, Kr, Cr
 
 
 def continuous(p: TruckParams, c_nom: np.ndarray, speed: float):
-    """A (23, 23), B (23, 13) of dx/dt = A x + B u."""
+    """A (NX, NX), B (NX, NU) of dx/dt = A x + B u."""
     if not (np.isfinite(speed) and speed > 0.5):
         raise ValueError(f"speed = {speed} m/s must be finite and > 0.5 (single-track model)")
-    Kq, Cq, Kr, Cr = stiffness_damping(p, c_nom)
-    M = mass_matrix(p)
+    kin = Kinematics(p)
+    Kq, Cq, Kr, Cr = stiffness_damping(p, c_nom, kin)
+    M = mass_matrix(p, kin)
     v = speed
-    # generalised forces Q = -Kq q - D w + Br u
+    # generalised forces Q = -Kq q - D w + Bw u
     D = np.zeros((NW, NW))
     D[:NQ, :NQ] = Cq
-    S = lateral_static_moment(p)
     a, b, C_f, C_r = p.a, p.b, p.C_f, p.C_r
-    D[10, 10] = (C_f + C_r) / v
-    D[10, 11] = (a * C_f - b * C_r) / v + p.m_tot * v
-    D[11, 10] = (a * C_f - b * C_r) / v
-    D[11, 11] = (a * a * C_f + b * b * C_r) / v
-    D[4, 11] = -S * v                       # Segel: I phi_dd - S (v_y_dot + v r) = ...
-    D[1, 11] = -p.cab["m_c"] * p.cab["h_c"] * v  # link moment on the cab, v r part
+    # tyre side forces F_yf = C_f (delta - (v_y + a r)/v), F_yr = -C_r (v_y - b r)/v on the
+    # generalised velocities v_y (lateral) and r (yaw)
+    D[VY, VY] = (C_f + C_r) / v
+    D[VY, R] = (a * C_f - b * C_r) / v
+    D[R, VY] = (a * C_f - b * C_r) / v
+    D[R, R] = (a * a * C_f + b * b * C_r) / v
+    for m, _, V, _ in kin.bodies():
+        D[:, R] += m * v * V[1]          # centripetal: every body's lateral acceleration + v r
     Bw = np.zeros((NW, NU))
     Bw[:NQ, 0:4] = Kr
     Bw[:NQ, 4:8] = Cr
-    Bw[10, 8] = C_f / p.i_s
-    Bw[11, 8] = a * C_f / p.i_s
-    Bw[:NQ, 9:13] = (upper_jacobian(p) - lower_jacobian(p)).T
+    Bw[VY, 8] = C_f / p.i_s
+    Bw[R, 8] = a * C_f / p.i_s
+    Bw[:, 9:13] = mount_deflections(kin)[2].T
     Minv = np.linalg.inv(M)
     A = np.zeros((NX, NX))
     A[:NQ, NQ:2 * NQ] = np.eye(NQ)
     A[NQ:NQ + NW, :NQ] = -Minv[:, :NQ] @ Kq
     A[NQ:NQ + NW, NQ:NQ + NW] = -Minv @ D
-    A[IDX_PSI, NQ + 11] = 1.0
+    A[IDX_PSI, NQ + R] = 1.0
     B = np.zeros((NX, NU))
     B[NQ:NQ + NW] = Minv @ Bw
     return A, B
@@ -153,7 +148,7 @@ def continuous(p: TruckParams, c_nom: np.ndarray, speed: float):
 
 def discretise(A: np.ndarray, B: np.ndarray, h: float) -> np.ndarray:
     """Exact discretisation over h with first-order hold on the road inputs and zero-order hold
-    on the forces: x1 = T @ [x0, u_road0, u_road1, F] -> returns T (23, 23 + 9 + 9 + 4)."""
+    on the forces: x1 = T @ [x0, u_road0, u_road1, F] -> returns T (NX, NX + 9 + 9 + 4)."""
     n, m1, m2 = NX, NU_ROAD, NU_F
     B1, B2 = B[:, :m1], B[:, m1:]
     size = n + m1 + m1 + m1 + m2        # x, u0, ramp, slope, F

@@ -53,6 +53,7 @@ class PlantNode(CabrigNode):
                 sensor_noise=p["sensor_noise"],
                 sensor_latency_steps=p["sensor_latency_steps"],
                 seed=p["seed"],
+                configuration=p["configuration"],
             )
         except (ValueError, KeyError, TypeError) as exc:
             raise ConfigError(f"the truck model refuses this configuration: {exc}") from exc

@@ -3,16 +3,17 @@
 import textwrap
 
 from cab_plant.hardware import KINDS
+from cab_plant.params import CONFIGURATIONS
 from cab_plant.plant_node_io import IMUS
 from cab_plant.truck import NOISE_SCALE
 from cabrig_common.params import Param, in_range, non_negative, one_of, positive
 
-HARDWARE = KINDS  # passive, passive_linear, semi_active, semi_active_ideal, active
+HARDWARE = KINDS  # passive, passive_linear, semi_active, semi_active_ideal, active, active_ideal
 # Sections of the vehicle description the truck model reads (declared as parameters so that
 # --params-file overrides them; read at start only).
 VEHICLE_PREFIXES = (
-    "cab.", "passive_damper.", "hardware.", "chassis.", "axle_front.", "axle_rear.",
-    "handling.", "sensors.",
+    "cab.", "passive_damper.", "hardware.", "chassis.", "frame.", "axle_front.", "axle_rear.",
+    "handling.", "sensors.", "driving.",
 )
 
 
@@ -38,6 +39,10 @@ PARAMS = (
           + ", ".join(HARDWARE), one_of(HARDWARE), read_only=True),
     Param("hardware_rear", "", "hardware of the rear corners (same choices); empty = as the front",
           _hardware_rear, read_only=True),
+    Param("configuration", "rig", "vehicle configuration: rig (the four-post rig with the "
+          "fifth-wheel ballast: comfort and obstacle runs) or driving (the semitrailer's "
+          "fifth-wheel share rolling with the tractor: lane changes)", one_of(CONFIGURATIONS),
+          read_only=True),
     Param("speed", 70 / 3.6, "m/s, forward speed for the handling model (match the road rig's)",
           in_range(0.5, 100.0), read_only=True),
     Param("step_timeout", 1.0, "s (wall), lockstep: wait this long for the command and road "

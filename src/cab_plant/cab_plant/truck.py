@@ -91,12 +91,14 @@ class TruckModel:
     sigma in m/s^2 (other channels scaled by NOISE_SCALE), 0 = off. sensor_latency_steps: the
     sensor values returned are that many steps old (stamp t stays current). substeps /
     stop_substeps: integration substeps per 2.5 ms step (normal / near an end stop).
+    configuration: `rig` (the four-post rig with the fifth-wheel ballast) or `driving` (the
+    semitrailer's share rolling with the tractor), cab_plant.params.CONFIGURATIONS.
     """
 
     def __init__(self, vehicle: dict, hardware_front: str = "passive",
                  hardware_rear: str | None = None, *, speed: float = 70 / 3.6,
                  sensor_noise: float = 0.0, sensor_latency_steps: int = 0, seed: int = 0,
-                 substeps: int = 1, stop_substeps: int = 8):
+                 substeps: int = 1, stop_substeps: int = 8, configuration: str = "rig"):
         if not isinstance(vehicle, dict):
             raise ValueError("vehicle must be the flat dict of cabrig_common.vehicle"
                              ".load_vehicle()")
@@ -108,7 +110,7 @@ class TruckModel:
         if not isinstance(sensor_latency_steps, (int, np.integer)) or sensor_latency_steps < 0:
             raise ValueError(f"sensor_latency_steps = {sensor_latency_steps!r} must be an "
                              "integer >= 0")
-        self.params = truck_params(vehicle)
+        self.params = truck_params(vehicle, configuration)
         self.hardware = (hardware_front, hardware_rear)
         self._core = Core([self.params], hardware_front, hardware_rear, speed, substeps,
                           stop_substeps)
@@ -126,7 +128,7 @@ class TruckModel:
 
     @property
     def state(self) -> np.ndarray:
-        """(23,) the model state (layout in cab_plant.linear), a copy."""
+        """(33,) the model state (layout in cab_plant.linear), a copy."""
         return self._core.x[0].copy()
 
     def reset(self) -> None:
