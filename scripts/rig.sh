@@ -31,10 +31,14 @@ options:
   --duration S          simulated seconds (default: the scenario's, e.g. 20 for less/badly)
   --seed N              road seed (default: the road rig's)
   --speed V             truck speed, m/s (default: the scenario's, 19.44 = 70 km/h)
-  --hardware H          damper hardware at every corner: active, semi_active,
-                        semi_active_ideal or passive (default: what the controllers need:
-                        active if any is active, else semi_active if any is, else passive)
+  --hardware H          damper hardware at every corner: active, semi_active (realistic),
+                        active_ideal, semi_active_ideal (the thesis's ideal ones), passive or
+                        passive_linear (default: what the controllers need: active if any
+                        is active, else semi_active if any is, else passive)
   --hardware-front H, --hardware-rear H   the same per axle of the cab
+  --configuration C     vehicle configuration: rig (four-post rig, fifth-wheel ballast) or
+                        driving (the semitrailer's share rolling with the tractor); default:
+                        driving for the lane changes, rig for every other scenario
   --params-file FILE    ROS parameters YAML passed to every node (vehicle overrides)
   --realtime            wall-clock run (400 Hz timers) instead of lockstep sim time
   --step-timeout S      lockstep: wall s the plant waits for a step's command before the
@@ -74,7 +78,7 @@ while [ $# -gt 0 ]; do
       if [ "$opt" = --timeout ]; then TIMEOUT=$2; else STEP_TIMEOUT=$2; fi
       shift 2 ;;
     --scenario|--controller|--select|--fallback|--switch|--duration|--seed|--speed|--hardware|\
-    --hardware-front|--hardware-rear|--bag|--params-file)
+    --hardware-front|--hardware-rear|--bag|--params-file|--configuration)
       [ $# -ge 2 ] && [[ $2 != --* ]] || die "$opt needs a value (see --help)"
       CHECK_ARGS+=("$opt" "$2"); shift 2 ;;
     *) die "unknown option '$opt' (see --help)" ;;
@@ -191,7 +195,8 @@ ros_list() {  # bash words -> a ROS string-array literal: ['a', 'b']
 }
 
 ROAD=(-p "scenario:=$SCENARIO")
-PLANT=(-p "duration:=$DURATION" -p "hardware_front:=$HW_FRONT" -p "hardware_rear:=$HW_REAR")
+PLANT=(-p "duration:=$DURATION" -p "hardware_front:=$HW_FRONT" -p "hardware_rear:=$HW_REAR"
+       -p "configuration:=$CONFIGURATION")
 # Step 0 waits until every controller, the mux and the recorder subscribe to the state.
 PLANT+=(-p "state_subscribers:=$(( ${#CONTROLLERS[@]} + 2 ))")
 [ -n "$SEED" ] && ROAD+=(-p "seed:=$SEED")
@@ -206,7 +211,7 @@ else
 fi
 
 echo "rig.sh: scenario $SCENARIO, ${DURATION} s, controllers ${CONTROLLERS[*]} (active: $SELECT)," \
-  "hardware $HW_FRONT/$HW_REAR, $([ "$REALTIME" = 1 ] && echo realtime || echo lockstep)," \
+  "hardware $HW_FRONT/$HW_REAR, vehicle $CONFIGURATION, $([ "$REALTIME" = 1 ] && echo realtime || echo lockstep)," \
   "bag $BAG"
 # Start order: the recorder and the mux before the plant steps; the plant last (it waits for the
 # recorder's progress and a damper command publisher, then for the road samples).

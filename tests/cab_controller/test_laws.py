@@ -208,7 +208,8 @@ def test_passive_needs_the_curve():
 # --- LQR -----------------------------------------------------------------------------------------
 
 def test_cab_model_matches_the_thesis_equations_where_they_are_consistent():
-    g = CabGeometry(**{**GEOM.__dict__, "k_r": GEOM.k_f, "c_r": GEOM.c_f})  # one k, c as thesis
+    # one k, one c and no stabiliser, as the thesis
+    g = CabGeometry(**{**GEOM.__dict__, "k_r": GEOM.k_f, "c_r": GEOM.c_f, "k_arb": 0.0})
     k, c, m, jx, jy = g.k_f, g.c_f, g.m_c, g.J_xx, g.J_yy
     lf, lr, wf, wr = g.l_f, g.l_r, g.w_f, g.w_r
     A, B = lqr_design.cab_model(g)

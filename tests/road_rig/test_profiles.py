@@ -49,7 +49,7 @@ def _road_psd(name, seeds, **opts):
 @pytest.mark.parametrize("name, seeds", [("iso_C", SEEDS), ("less", range(16, 32))])
 def test_psd_within_15_percent_in_every_octave_band(name, seeds):
     n, p, sc = _road_psd(name, seeds)
-    gd0 = iso8608.CLASSES[sc.road_class]
+    gd0 = sc.gd0                     # the class's level, or less's calibrated one
     for lo, hi in OCTAVES:
         for track in (0, 1):
             got, expected = _band_power(n, p[track], lo, hi, gd0)

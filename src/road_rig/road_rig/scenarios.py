@@ -27,7 +27,9 @@ from .tracks import FourPost, RoadTracks, envelope
 KMH = 1.0 / 3.6
 GRID_DX = 0.02  # m, spacing of the track grid (Nyquist 25 cycles/m, far above the ISO band)
 ROAD_MAPPING = {"less": "A", "badly": "C"}
-"""The thesis's less and badly maintained roads as ISO 8608 classes (docs/road_rig.md)."""
+"""The ISO 8608 class each of the thesis's less and badly maintained roads lies in."""
+ROAD_LEVEL = {"less": 6.3e-5, "badly": 2.6e-4}
+"""m^3, Gd(n0) of the thesis's roads, fitted to its active skyhook forces (docs/road_rig.md)."""
 RANDOM_ROADS = {**{f"iso_{c}": c for c in iso8608.CLASSES}, **ROAD_MAPPING}
 OBSTACLE_BASES = ("flat", *RANDOM_ROADS)
 
@@ -77,6 +79,8 @@ COMMON = (
            "length (0 = off)", non_negative),
 )
 RANDOM = (
+    Option("gd0", 0.0, "m^3, displacement PSD Gd(n0) at n0 = 0.1 cycles/m; 0 = the class's "
+           "geometric mean (for less/badly: the calibrated level, ROAD_LEVEL)", non_negative),
     Option("coherence", "isotropic", "left/right coherency model: "
            + ", ".join(coherence.MODELS), one_of(*coherence.MODELS)),
     Option("n_min", iso8608.N_MIN, "cycles/m, lower edge of the synthesised band", positive),
@@ -186,12 +190,15 @@ class Scenario:
                                     o["sweep_velocity"], o["taper"])
         self._drive = FourPost(self.tracks, speed, options["wheelbase"]) if self.tracks else None
 
-    def _random_tracks(self, cls: str, rng: np.random.Generator):
+    def _random_tracks(self, road: str, rng: np.random.Generator):
         o = self.options
+        cls = RANDOM_ROADS.get(road, road)
         self.road_class = cls
         width = o["track_width"]
         model = coherence.MODELS[o["coherence"]]
-        return iso8608.synthesize_tracks(iso8608.CLASSES[cls], o["road_length"], GRID_DX, rng,
+        gd0 = o.get("gd0") or ROAD_LEVEL.get(road) or iso8608.CLASSES[cls]
+        self.gd0 = gd0  # m^3, the level synthesised
+        return iso8608.synthesize_tracks(gd0, o["road_length"], GRID_DX, rng,
                                          lambda n: model(n, width), o["n_min"], o["n_max"])
 
     def _tracks(self) -> RoadTracks | None:
@@ -199,12 +206,12 @@ class Scenario:
         if kind in ("sweep", "lane_change"):
             return None
         rng = np.random.default_rng(self.seed)
-        base = self.spec.fixed["road_class"] if kind == "random" else o["base"]
+        base = self.spec.name if kind == "random" else o["base"]
         if base == "flat":
             n_pts = int(round(o["road_length"] / GRID_DX / 2.0)) * 2
             z_left, z_right = np.zeros(n_pts), np.zeros(n_pts)
         else:
-            z_left, z_right = self._random_tracks(RANDOM_ROADS.get(base, base), rng)
+            z_left, z_right = self._random_tracks(base, rng)
         dx = o["road_length"] / z_left.size
         if kind == "obstacle":
             x = np.arange(z_left.size) * dx

@@ -14,7 +14,9 @@ from pathlib import Path
 
 from cab_controller.presets import PRESETS
 
-HARDWARE = ("active", "semi_active", "semi_active_ideal", "passive")
+HARDWARE = ("active", "semi_active", "active_ideal", "semi_active_ideal", "passive",
+            "passive_linear")
+CONFIGURATIONS = ("rig", "driving")   # cab_plant.params.CONFIGURATIONS (no cab_plant import here)
 
 
 class RigArgError(ValueError):
@@ -100,6 +102,9 @@ def check(a: argparse.Namespace, scenarios) -> dict:
         if h is not None and h not in HARDWARE:
             problems.append(f"unknown hardware {h!r}; valid: {', '.join(HARDWARE)}")
         hw[side] = h
+    if a.configuration is not None and a.configuration not in CONFIGURATIONS:
+        problems.append(f"unknown vehicle configuration {a.configuration!r}; valid: "
+                        + ", ".join(CONFIGURATIONS))
     if a.params_file and not Path(a.params_file).is_file():
         problems.append(f"--params-file {a.params_file!r} does not exist")
     if not a.bag:
@@ -122,6 +127,7 @@ def check(a: argparse.Namespace, scenarios) -> dict:
         "SPEED": f"{speed:g}" if speed is not None else "",
         "HW_FRONT": hw["front"] or auto_hw,
         "HW_REAR": hw["rear"] or auto_hw,
+        "CONFIGURATION": a.configuration or default_configuration(a.scenario),
         "BAG": str(Path(a.bag).resolve()),
         "PARAMS_FILE": str(Path(a.params_file).resolve()) if a.params_file else "",
         "EXECUTABLES": [f"{PRESETS[c].family}_controller" for c in controllers],
@@ -142,7 +148,8 @@ def shell(settings: dict) -> str:
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rig.sh", add_help=False, allow_abbrev=False)
     for opt in ("--scenario", "--select", "--fallback", "--duration", "--seed", "--speed",
-                "--hardware", "--hardware-front", "--hardware-rear", "--bag", "--params-file"):
+                "--hardware", "--hardware-front", "--hardware-rear", "--bag", "--params-file",
+                "--configuration"):
         p.add_argument(opt)
     p.add_argument("--controller", action="append")
     p.add_argument("--switch", action="append")
@@ -154,6 +161,15 @@ def scenario_durations() -> dict:
     from road_rig.scenarios import SCENARIOS
 
     return {name: s.default_duration for name, s in SCENARIOS.items()}
+
+
+def default_configuration(scenario: str) -> str:
+    """The vehicle configuration a scenario runs on: `driving` for the lane changes (the
+    semitrailer's share rolling with the tractor), `rig` (four-post rig, fifth-wheel ballast)
+    for every other scenario."""
+    from road_rig.scenarios import SCENARIOS
+
+    return "driving" if SCENARIOS[scenario].kind == "lane_change" else "rig"
 
 
 def main(argv=None) -> int:

@@ -1,0 +1,58 @@
+"""One closed-loop case in process (no ROS): the truck model, the road and a controller law,
+with the lockstep protocol of the node graph (the command answering the state at t_k acts in
+step k to t_k+1), and the ISO 2631-1 comfort value of the run.
+
+For quick offline studies: the road calibration (bench/road_rig_calibration.py) and the
+sensitivity table (bench/sensitivity.py). It evaluates the whole run from t = 0, as
+`comfort_eval report` evaluates a recorded bag, but with exact (noise-free) sensors and without
+the mux; it is not the node graph's twin to the last digit.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cab_controller.laws import make_law
+from cab_plant.truck import RoadInput, TruckModel
+from cabrig_common.names import DT
+from cabrig_common.vehicle import load_vehicle
+from comfort_eval.iso2631 import combined, weight
+
+AXIS_WEIGHTING = {"x": "d", "y": "d", "z": "k"}
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    av: float             # m/s^2, ISO 2631-1 total value at the B-pillar (k = 1, 1, 1)
+    aw: dict              # m/s^2 per axis x, y, z
+    max_force_n: float    # largest |damper force| of any corner after the first second
+    max_stop_force_n: float  # largest |end-stop force|
+    stop_contact_s: float    # s, time any corner touched a stop
+
+
+def run_case(preset: str, scenario, hardware: str, duration: float, vehicle: dict | None = None,
+             configuration: str = "rig") -> CaseResult:
+    """Run `preset` (cab_controller.presets) on `hardware` over the built road_rig `scenario`
+    for `duration` s; vehicle: flat vehicle dict (default: the packaged one)."""
+    vehicle = load_vehicle() if vehicle is None else vehicle
+    truck = TruckModel(vehicle, hardware, speed=scenario.speed, configuration=configuration)
+    law = make_law(preset, vehicle)
+    n = int(round(duration / DT))
+    t = np.arange(n + 1) * DT
+    z, zd = scenario.posts(t)
+    steer = scenario.steering(t)
+    roads = [RoadInput(z[k], zd[k], steer[k]) for k in range(n + 1)]
+    acc = np.empty((n + 1, 3))
+    force, stop = np.zeros(n + 1), np.zeros(n + 1)
+    for k in range(n + 1):
+        s = truck.sensors()
+        acc[k] = s.imu["b_pillar"].linear_acceleration
+        force[k] = np.abs(s.damper_force).max()
+        stop[k] = np.abs(s.end_stop_force).max()
+        if k < n:
+            truck.step(law.command(s.upper_v, s.lower_v), roads[k], roads[k + 1])
+    fs = 1.0 / DT
+    aw = {a: float(np.sqrt(np.mean(weight(acc[:, i], fs, AXIS_WEIGHTING[a]) ** 2)))
+          for i, a in enumerate("xyz")}
+    return CaseResult(combined(aw), aw, float(force[t >= 1.0].max(initial=0.0)),
+                      float(stop.max()), float(np.count_nonzero(stop > 0) * DT))
