@@ -1,14 +1,21 @@
-"""Evaluates a study's bags with comfort_eval.evaluate, each against the passive run of its road.
+"""Evaluates a study's bags with comfort_eval.evaluate, each against the passive run of the
+same road and seed (the pair behind every paired change of av).
 
 A result is the evaluator's run record (the design's JSON) plus the study's own fields:
 `run`, `scenario`, `preset`, `hardware`, `seed`. `change_pct` of the passive benchmark is 0 by
 definition (its own av against itself).
+
+`cases(results)` groups the results by (scenario, preset) over the seeds: av, the change of av
+(the mean of the per-seed paired changes with its t-interval, `comfort_eval.stats`) and the max
+damper force, each as an `Interval` with n.
 """
 
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from comfort_eval.evaluate import evaluate_bag
+from comfort_eval.stats import PAIRED_CHANGE, Interval, mean_ci
 
 from .plan import BENCHMARK, Run
 
@@ -21,37 +28,88 @@ def _evaluate(args):
 
 
 def evaluate_study(runs: list[Run], study_dir: Path, jobs: int = 2) -> list[dict]:
-    """One result per run, in the order of `runs`. Every scenario needs its passive run."""
-    by_scenario: dict[str, list[Run]] = {}
+    """One result per run, in the order of `runs`. Every (scenario, seed) needs its passive
+    run."""
+    by_road: dict[tuple, list[Run]] = {}
     for r in runs:
-        by_scenario.setdefault(r.scenario, []).append(r)
-    missing = [s for s, rs in by_scenario.items() if BENCHMARK not in {r.controller for r in rs}]
+        by_road.setdefault((r.scenario, r.seed), []).append(r)
+    missing = [f"{s} seed {seed}" for (s, seed), rs in by_road.items()
+               if BENCHMARK not in {r.controller for r in rs}]
     if missing:
-        raise ValueError(f"no {BENCHMARK} benchmark run for scenario(s) {', '.join(missing)}")
+        raise ValueError(f"no {BENCHMARK} benchmark run for {', '.join(missing)}")
     with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
-        base_runs = [next(r for r in rs if r.controller == BENCHMARK)
-                     for rs in by_scenario.values()]
-        bases = dict(zip([r.scenario for r in base_runs],
+        base_runs = [next(r for r in rs if r.controller == BENCHMARK) for rs in by_road.values()]
+        bases = dict(zip([(r.scenario, r.seed) for r in base_runs],
                          pool.map(_evaluate, [(study_dir / r.name, None) for r in base_runs]),
                          strict=True))
         others = [r for r in runs if r.controller != BENCHMARK]
         evaluated = dict(zip([r.name for r in others], pool.map(
-            _evaluate, [(study_dir / r.name, bases[r.scenario]["av"]) for r in others]),
+            _evaluate, [(study_dir / r.name, bases[r.scenario, r.seed]["av"]) for r in others]),
             strict=True))
-    short = [f"{r.name} ({rec['duration_s']:.3f} s)" for r, rec in
-             ((r, bases[r.scenario] if r.controller == BENCHMARK else evaluated[r.name])
-              for r in runs) if abs(rec["duration_s"] - r.duration_s) > DURATION_TOL_S]
+
+    def record(r):
+        return bases[r.scenario, r.seed] if r.controller == BENCHMARK else evaluated[r.name]
+
+    short = [f"{r.name} ({record(r)['duration_s']:.3f} s)" for r in runs
+             if abs(record(r)["duration_s"] - r.duration_s) > DURATION_TOL_S]
     if short:
         raise ValueError(f"bags not of their planned duration (run them again): "
                          f"{', '.join(short)}")
     results = []
     for r in runs:
+        rec = dict(record(r))
         if r.controller == BENCHMARK:
-            rec = dict(bases[r.scenario])
             rec["change_pct"] = 100.0 * (rec["av"] / rec["av"] - 1.0)
-        else:
-            rec = evaluated[r.name]
         rec.update(run=r.name, scenario=r.scenario, preset=r.controller, hardware=r.hardware,
                    seed=r.seed)
         results.append(rec)
     return results
+
+
+@dataclass
+class Case:
+    """One (scenario, preset) over its seeds: the run records and their statistics."""
+
+    scenario: str
+    preset: str
+    hardware: str
+    records: dict = field(default_factory=dict)  # {seed: result}
+    av: Interval | None = None
+    change: Interval | None = None  # % against passive, paired by seed
+    max_force_kn: Interval | None = None
+
+    @property
+    def seeds(self) -> list:
+        return list(self.records)
+
+    def changes(self) -> dict:
+        """{seed: change_pct}."""
+        return {s: r["change_pct"] for s, r in self.records.items()}
+
+
+def _force_kn(rec):
+    d = rec.get("damper") or {}
+    return None if d.get("max_force_n") is None else d["max_force_n"] / 1e3
+
+
+def cases(results: list[dict]) -> dict[tuple[str, str], Case]:
+    """{(scenario, preset): Case} in the order of first appearance; raises StatsError
+    (a ValueError) naming the case for a missing/NaN av or change."""
+    out: dict[tuple[str, str], Case] = {}
+    for r in results:
+        c = out.setdefault((r["scenario"], r["preset"]),
+                           Case(r["scenario"], r["preset"], r.get("hardware")))
+        seed = r.get("seed")
+        if seed in c.records:
+            raise ValueError(f"{r['scenario']} {r['preset']}: two results of seed {seed}")
+        c.records[seed] = r
+    for c in out.values():
+        what = f"{c.scenario} {c.preset}"
+        recs = list(c.records.values())
+        c.av = mean_ci([r["av"] for r in recs], what=f"{what}: av")
+        c.change = mean_ci([r.get("change_pct") for r in recs], what=f"{what}: change of av",
+                           method=PAIRED_CHANGE)
+        forces = [_force_kn(r) for r in recs]
+        c.max_force_kn = (None if None in forces else
+                          mean_ci(forces, what=f"{what}: max damper force"))
+    return out
