@@ -138,17 +138,31 @@ def run_plots(run: RunData, record: dict, out_dir: Path) -> list:
     return [p for p in paths if p is not None]
 
 
-def change_chart(runs: list, path: Path) -> Path:
-    """Bar chart of change_pct of av per run (thesis Figure 6.1)."""
-    labels = [r["controller"] or Path(r["bag"]).name for r in runs]
-    values = [r["change_pct"] if r["change_pct"] is not None else 0.0 for r in runs]
-    fig, ax = plt.subplots(figsize=(max(5, 0.9 * len(runs) + 2), 4))
-    bars = ax.bar(range(len(runs)), values,
+def _change_bars(labels, values, path: Path, title: str, errors=None) -> Path:
+    values = [v if v is not None else 0.0 for v in values]
+    fig, ax = plt.subplots(figsize=(max(5, 0.9 * len(values) + 2), 4))
+    bars = ax.bar(range(len(values)), values, yerr=errors, capsize=4 if errors else 0,
                   color=["tab:green" if v < 0 else "tab:red" for v in values])
-    ax.bar_label(bars, fmt="%+.1f", fontsize=8)
+    ax.bar_label(bars, fmt="%+.1f", fontsize=8, label_type="center" if errors else "edge")
     ax.axhline(0, color="k", lw=0.8)
-    ax.set_xticks(range(len(runs)), labels, rotation=30, ha="right", fontsize=8)
+    ax.set_xticks(range(len(values)), labels, rotation=30, ha="right", fontsize=8)
     ax.set_ylabel("change of comfort value av [%]")
-    ax.set_title("comfort value against the baseline")
+    ax.set_title(title)
     ax.grid(True, axis="y", alpha=0.3)
     return _save(fig, path)
+
+
+def change_chart(runs: list, path: Path) -> Path:
+    """Bar chart of change_pct of av per run (thesis Figure 6.1)."""
+    return _change_bars([r["controller"] or Path(r["bag"]).name for r in runs],
+                        [r["change_pct"] for r in runs], path,
+                        "comfort value against the baseline")
+
+
+def group_change_chart(groups: list, path: Path) -> Path:
+    """Mean change of av per group with its 95 % interval as error bar (none when n = 1)."""
+    gs = [g for g in groups if g["change_pct"] is not None]
+    return _change_bars([f"{g['name']} (n={g['n']})" for g in gs],
+                        [g["change_pct"]["mean"] for g in gs], path,
+                        "comfort value against the baseline: mean, 95 % CI",
+                        [g["change_pct"]["half_width"] or 0.0 for g in gs])

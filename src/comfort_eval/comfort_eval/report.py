@@ -4,37 +4,66 @@
 (its av is the reference of every `change_pct`), then each bag, one at a time (a bag's arrays
 are dropped before the next is read), writes the PNG plots when asked and returns
 {"baseline": {"bag", "av"} | None, "runs": [record, ...]}.
+
+With `groups` (`groups.Group`s, several bags per case: `--group NAME=GLOB`) and optionally
+`baseline_group` (the name of one of them) every group bag is evaluated too (its record in
+`runs` gets `group` and `seed`), the baseline group first, and the report gets
+`"groups": [groups.summary(...), ...]`: av and change of av as mean with the 95 % interval.
 """
 
 import json
 import math
 from pathlib import Path
 
+from . import groups as G
 from .evaluate import evaluate_run, load_run
 
 
-def build_report(bags, baseline=None, plots_dir=None, imu_topic=None, progress=None) -> dict:
+def build_report(bags, baseline=None, plots_dir=None, imu_topic=None, progress=None,
+                 groups=(), baseline_group=None) -> dict:
     kwargs = {"imu_topic": imu_topic} if imu_topic else {}
     base = None
     if baseline is not None:
         run = load_run(Path(baseline), progress=_labelled(progress, baseline), **kwargs)
         base = {"bag": run.bag, "av": evaluate_run(run)["av"]}
         del run
-    runs = []
-    for bag in bags:
+
+    def evaluate(bag, baseline_av):
         run = load_run(Path(bag), progress=_labelled(progress, bag), **kwargs)
-        record = evaluate_run(run, base["av"] if base else None)
+        record = evaluate_run(run, baseline_av)
         if plots_dir is not None:
             from . import plots  # matplotlib only when plotting
 
             plots.run_plots(run, record, Path(plots_dir))
-        runs.append(record)
-        del run
-    if plots_dir is not None and base is not None:
+        return record
+
+    runs = [evaluate(bag, base["av"] if base else None) for bag in bags]
+    if plots_dir is not None and base is not None and runs:
         from . import plots
 
         plots.change_chart(runs, Path(plots_dir) / "change.png")
-    return {"baseline": base, "runs": runs}
+    report = {"baseline": base, "runs": runs}
+    if not groups:
+        return report
+    by_name = {g.name: g for g in groups}
+    bgroup = by_name[baseline_group] if baseline_group else None
+    for g in sorted(groups, key=lambda g: g is not bgroup):  # the baseline group first
+        refs = G.baseline_avs(g, bgroup, base["av"] if base else None) if g is not bgroup \
+            else [None] * len(g.bags)
+        g.records = [evaluate(b, ref) for b, ref in zip(g.bags, refs, strict=True)]
+        if g is bgroup:  # its own change against the same-seed (or mean) av of itself
+            refs = G.baseline_avs(g, g, None)
+            for r, ref in zip(g.records, refs, strict=True):
+                r["change_pct"] = 100.0 * (r["av"] - ref) / ref
+        for r, seed in zip(g.records, g.seeds, strict=True):
+            r.update(group=g.name, seed=seed)
+        runs += g.records
+    report["groups"] = [G.summary(g, bgroup, base) for g in groups]
+    if plots_dir is not None and (bgroup or base):
+        from . import plots
+
+        plots.group_change_chart(report["groups"], Path(plots_dir) / "groups_change.png")
+    return report
 
 
 def _labelled(progress, bag):
@@ -104,14 +133,45 @@ def _grid(header, rows) -> str:
     return "\n".join(lines)
 
 
+def _pm(iv: dict | None, fmt: str) -> str:
+    """'0.123 ± 0.004' from an Interval dict; the value alone when it has no interval."""
+    if iv is None:
+        return "-"
+    if iv["low"] is None:
+        return _num(iv["mean"], fmt) + " (no CI)"
+    return f"{_num(iv['mean'], fmt)} ± {_num(iv['half_width'], fmt.replace('+', ''))}"
+
+
+def format_groups(report: dict) -> str:
+    """One row per group (mean ± 95 % half-width over its bags), then its bags."""
+    gs = report["groups"]
+    rows = [[g["name"], str(g["n"]), ",".join("-" if s is None else str(s) for s in g["seeds"]),
+             _pm(g["av"], "{:.4f}"), _pm(g["change_pct"], "{:+.1f}"),
+             "-" if g["change_pct"] is None or g["change_pct"]["low"] is None else
+             f"[{g['change_pct']['low']:+.1f}, {g['change_pct']['high']:+.1f}]",
+             g["pairing"] or "-"] for g in gs]
+    out = ["groups: mean ± half-width of the 95 % Student-t interval over the group's bags",
+           _grid(["group", "n", "seeds", "av [m/s2]", "change of av [%]", "95 % CI [%]",
+                  "change method"], rows), ""]
+    bag_rows = [[r["group"], Path(r["bag"]).name, "-" if r["seed"] is None else str(r["seed"]),
+                 _num(r["av"], "{:.4f}"), _num(r["change_pct"], "{:+.1f}")]
+                for r in report["runs"] if "group" in r]
+    out.append(_grid(["group", "bag", "seed", "av [m/s2]", "change of av [%]"], bag_rows))
+    return "\n".join(out)
+
+
 def format_table(report: dict) -> str:
-    """Metrics as rows, one column per bag; then each run's segments."""
-    runs = report["runs"]
-    header = ["metric"] + [Path(r["bag"]).name for r in runs]
+    """Metrics as rows, one column per bag; then each run's segments; then the groups."""
+    runs = [r for r in report["runs"] if "group" not in r]
     out = []
     if report.get("baseline"):
         b = report["baseline"]
         out.append(f"baseline: {b['bag']} (av {b['av']:.3f} m/s2)")
+    if report.get("groups"):
+        out.append(format_groups(report))
+    if not runs:
+        return "\n".join(out)
+    header = ["metric"] + [Path(r["bag"]).name for r in runs]
     out.append(_grid(header, [[name] + [f(r) for r in runs] for name, f in ROWS]))
     for r in runs:
         if len(r["segments"]) > 1:

@@ -1,8 +1,8 @@
 """cabrig_study (./run.sh): the comparison study with the thesis, through the real node graph.
 
 Runs every run of the study with scripts/rig.sh (lockstep, two at a time by default) into
-`<out>/<study>/<scenario>__<preset>/`, evaluates the bags with comfort_eval.evaluate and writes
-`<out>/<study>/report/` (report.md, results.json, PNG plots).
+`<out>/<study>/<scenario>__<preset>__s<seed>/`, evaluates the bags with comfort_eval.evaluate
+and writes `<out>/<study>/report/` (report.md, results.json, PNG plots).
 """
 
 import argparse
@@ -24,15 +24,29 @@ EPILOG = """studies:
   default   the less and badly maintained roads (20 s at 70 km/h each) with the passive
             benchmark and the best preset of each of the thesis's five control systems
             (Figure 6.1: skyhook_active_c20, skyhook_semi_c5, modal_active_h100_r50_p100,
-            modal_semi_h10_r10_p5, lqr_q10): 12 runs
-  --full    the thesis's matrix: every subcase of Tables 4.1-4.5 on both roads, the handling
-            subcases on lane_change_1s and lane_change_3s, Case 6 (Table 4.6) on the long dip:
-            71 runs
+            modal_semi_h10_r10_p5, lqr_q10): 12 runs per seed, 48 with the default 4 seeds
+  --full    the thesis's matrix: every subcase of Tables 4.1-4.5 on both roads (36 runs per
+            seed), the handling subcases on lane_change_1s and lane_change_3s, Case 6 (Table
+            4.6) on the long dip (35 runs, deterministic: first seed only): 179 runs with 4 seeds
+seeds: the random roads (less, badly) run every controller on each seed (--seeds N: N seeds from
+--seed; or --seed-list); each controller run is compared with the passive run of the same road
+and seed, and the report gives means with 95 % confidence intervals over the seeds. The lane
+changes and the long dip (flat road) do not depend on the seed and run once, on the first seed.
 Runs already recorded in the study directory are kept (use --rerun to record them anew)."""
 
 
 def _list(text):
     return [x for x in text.split(",") if x]
+
+
+def _seeds(text):
+    try:
+        seeds = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a comma list of integers: {text!r}") from None
+    if not seeds or min(seeds) < 0 or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"need distinct integers >= 0, got {text!r}")
+    return seeds
 
 
 def parser() -> argparse.ArgumentParser:
@@ -42,7 +56,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--name", help="study name = directory under --out (default: default/full)")
     p.add_argument("--out", type=Path, help="where studies go (default: <repo>/bags)")
     p.add_argument("--jobs", type=int, default=2, help="runs at a time (default 2)")
-    p.add_argument("--seed", type=int, default=1, help="road seed of every run (default 1)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="first road seed (default 1); the deterministic scenarios use it")
+    p.add_argument("--seeds", type=int, default=None, metavar="N",
+                   help=f"seeds per random road: --seed, --seed + 1, ... (default "
+                   f"{plan.DEFAULT_SEEDS})")
+    p.add_argument("--seed-list", type=_seeds, metavar="S1,S2,...",
+                   help="explicit seeds instead of --seed/--seeds (the first one is --seed)")
     p.add_argument("--duration", type=float,
                    help="simulated s of every run (default: the thesis's 20/10/5 s)")
     p.add_argument("--roads", type=_list, help="comma list of comfort roads (default less,badly)")
@@ -54,18 +74,29 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def seeds(a) -> tuple[int, ...]:
+    """The study's seeds from --seed/--seeds/--seed-list (ValueError on a conflict)."""
+    if a.seed_list is not None:
+        if a.seed is not None or a.seeds is not None:
+            raise ValueError("--seed-list gives the seeds; do not combine it with --seed/--seeds")
+        return tuple(a.seed_list)
+    return plan.seed_list(1 if a.seed is None else a.seed,
+                          plan.DEFAULT_SEEDS if a.seeds is None else a.seeds)
+
+
 def build_runs(a) -> list[plan.Run]:
+    s = seeds(a)
     if a.full:
         if a.roads or a.controllers:
             raise ValueError("--full runs the thesis's matrix; --roads/--controllers do not apply")
-        return plan.full_study(a.seed, a.duration)
+        return plan.full_study(s, a.duration)
     for c in a.controllers or []:
         if c not in PRESETS:
             raise ValueError(f"unknown controller preset {c!r}; valid: {', '.join(PRESETS)}")
     for r in a.roads or []:
         if r not in plan.ROADS:
             raise ValueError(f"unknown road {r!r}; valid: {', '.join(plan.ROADS)}")
-    return plan.default_study(a.seed, a.duration, a.roads or plan.ROADS, a.controllers)
+    return plan.default_study(s, a.duration, a.roads or plan.ROADS, a.controllers)
 
 
 def main(argv=None) -> int:
@@ -103,7 +134,8 @@ def main(argv=None) -> int:
         r["wall_s"] = walls.get(r["run"])
     notes = [
         f"Study `{name}`, {datetime.now(UTC):%Y-%m-%d %H:%M} UTC: {len(runs)} runs "
-        f"({sim_s:g} s of simulated road, seed {a.seed}) through the cabrig node graph in "
+        f"({sim_s:g} s of simulated road; seeds {', '.join(map(str, seeds(a)))} on the random "
+        "roads, the first on the deterministic scenarios) through the cabrig node graph in "
         f"lockstep (scripts/rig.sh), {a.jobs} at a time"
         + (f"; recording {run_s:.0f} s wall ({sim_s / run_s:.2f}x real time overall)."
            if walls and run_s > 0 else "; report from the recorded bags."),
@@ -113,10 +145,17 @@ def main(argv=None) -> int:
         "docs/cab_plant.md) and its roads are ISO 8608 profiles: "
         + ", ".join(f"{road} = class {cls}" for road, cls in ROAD_MAPPING.items())
         + " (docs/road_rig.md). Absolute numbers are therefore not expected to match; the "
-        "findings below check the trends, each decided from the measured numbers.",
+        "findings below check the trends, each decided from the measured numbers: on the 95 % "
+        "confidence intervals over the seeds (reproduced when the whole interval meets the "
+        "criterion, not reproduced when it wholly fails it, inconclusive when it straddles it "
+        "or a case has one seed).",
     ]
-    path, rows, findings = write_report(
-        results, study_dir, f"cabrig study `{name}` vs Ekberg & Hansson (2015)", notes)
+    try:
+        path, rows, findings = write_report(
+            results, study_dir, f"cabrig study `{name}` vs Ekberg & Hansson (2015)", notes)
+    except ValueError as exc:  # stats.StatsError: a NaN/missing value in a case
+        print(f"cabrig_study: error: {exc}", file=sys.stderr)
+        return 1
     print(comfort_table(rows))
     for f in findings:
         print(f"{f.status:>15}: {f.claim}")

@@ -87,7 +87,8 @@ class Case:
         return {s: r["change_pct"] for s, r in self.records.items()}
 
 
-def _force_kn(rec):
+def max_force_kn(rec):
+    """The largest |damper force| of a run record, kN (None without the topic)."""
     d = rec.get("damper") or {}
     return None if d.get("max_force_n") is None else d["max_force_n"] / 1e3
 
@@ -109,7 +110,7 @@ def cases(results: list[dict]) -> dict[tuple[str, str], Case]:
         c.av = mean_ci([r["av"] for r in recs], what=f"{what}: av")
         c.change = mean_ci([r.get("change_pct") for r in recs], what=f"{what}: change of av",
                            method=PAIRED_CHANGE)
-        forces = [_force_kn(r) for r in recs]
+        forces = [max_force_kn(r) for r in recs]
         c.max_force_kn = (None if None in forces else
                           mean_ci(forces, what=f"{what}: max damper force"))
     return out
