@@ -1,5 +1,7 @@
 """End to end through real processes: a short study (cabrig_study -> rig.sh -> node graph) and a
-live switch. The report's numbers are checked against comfort_eval.evaluate on the same bags."""
+live switch. The report's numbers are checked against comfort_eval.evaluate on the same bags.
+One seed keeps it short (n = 1: no interval); the statistics over seeds are tested on
+synthetic bags in test_study_stats.py."""
 
 import json
 import subprocess
@@ -25,7 +27,8 @@ def _table(md: str) -> list[dict]:
 
 def test_short_study_report_matches_the_bags(ros_domain, tmp_path):
     p = subprocess.run([str(STUDY), "--out", str(tmp_path), "--name", "short", "--roads", "less",
-                        "--controllers", "skyhook_active_c20", "--duration", f"{DURATION:g}"],
+                        "--controllers", "skyhook_active_c20", "--duration", f"{DURATION:g}",
+                        "--seed-list", "3"],
                        capture_output=True, text=True, timeout=280)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     study = tmp_path / "short"
@@ -33,8 +36,10 @@ def test_short_study_report_matches_the_bags(ros_domain, tmp_path):
     assert (study / "report" / "comfort_change.png").stat().st_size > 1000
     rows = {r["preset"]: r for r in _table(report.split("## Comfort")[1]) if "preset" in r}
     assert set(rows) == {"passive", "skyhook_active_c20"}
-    base = evaluate_bag(study / "less__passive")
-    ctrl = evaluate_bag(study / "less__skyhook_active_c20", baseline_av=base["av"])
+    for row in rows.values():  # one seed: the value, no interval
+        assert row["n"] == "1" and "±" not in row["av [m/s²]"] + row["Δav sim [%]"]
+    base = evaluate_bag(study / "less__passive__s3")
+    ctrl = evaluate_bag(study / "less__skyhook_active_c20__s3", baseline_av=base["av"])
     assert abs(ctrl["duration_s"] - DURATION) < 0.05
     for rec, row in ((base, rows["passive"]), (ctrl, rows["skyhook_active_c20"])):
         assert float(row["av [m/s²]"]) == pytest.approx(rec["av"], abs=6e-5)
@@ -44,7 +49,10 @@ def test_short_study_report_matches_the_bags(ros_domain, tmp_path):
         ctrl["change_pct"], abs=0.06)
     assert rows["skyhook_active_c20"]["Δav thesis [%]"] == "-32.0"  # Table 5.1, less road
     results = json.loads((study / "report" / "results.json").read_text())
-    assert {f["key"] for f in results["findings"]} >= {"active_gain", "long_dip_end_stops"}
+    findings = {f["key"]: f for f in results["findings"]}
+    assert set(findings) >= {"active_gain", "long_dip_end_stops"}
+    assert findings["active_gain"]["status"] == "inconclusive"  # n = 1: no interval
+    assert results["comfort_table"][1]["seeds"] == [3]
 
 
 def test_switch_at_the_right_sim_time(ros_domain, tmp_path):
