@@ -20,7 +20,7 @@ def timed(jobs: int, duration: float, out: Path) -> float:
     t0 = time.monotonic()
     subprocess.run([str(STUDY), "--out", str(out), "--name", f"jobs{jobs}", "--roads", "less",
                     "--controllers", "skyhook_active_c20", "--duration", f"{duration:g}",
-                    "--jobs", str(jobs)], check=True, stdout=subprocess.DEVNULL)
+                    "--jobs", str(jobs), "--seeds", "1"], check=True, stdout=subprocess.DEVNULL)
     return time.monotonic() - t0
 
 
