@@ -34,7 +34,9 @@ def test_hand_computed_interval():
     assert iv.sd == pytest.approx(1.290994, rel=1e-6)
     assert iv.half_width == pytest.approx(2.054261, rel=1e-6)
     assert (iv.n, iv.method) == (4, S.STUDENT_T)
-    assert iv.text(".2f") == "2.50 ± 2.05 (n = 4)"
+    assert iv.text(".2f", " %") == "2.50 % [0.45, 4.55] (n = 4)"
+    assert S.pm(iv.mean, iv.half_width, "+.1f") == "+2.5 ± 2.1"
+    assert S.pm(0.5, None, ".2f") == "0.50"
     assert S.mean_ci([1.0, 2.0, 3.0, 4.0], confidence=0.5).half_width < iv.half_width
 
 

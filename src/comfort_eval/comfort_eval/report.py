@@ -17,6 +17,7 @@ from pathlib import Path
 
 from . import groups as G
 from .evaluate import evaluate_run, load_run
+from .stats import pm
 
 
 def build_report(bags, baseline=None, plots_dir=None, imu_topic=None, progress=None,
@@ -134,19 +135,17 @@ def _grid(header, rows) -> str:
 
 
 def _pm(iv: dict | None, fmt: str) -> str:
-    """'0.123 ± 0.004' from an Interval dict; the value alone when it has no interval."""
+    """'0.123 ± 0.004' from an Interval dict; the value alone, marked, when it has none."""
     if iv is None:
         return "-"
-    if iv["low"] is None:
-        return _num(iv["mean"], fmt) + " (no CI)"
-    return f"{_num(iv['mean'], fmt)} ± {_num(iv['half_width'], fmt.replace('+', ''))}"
+    return pm(iv["mean"], iv["half_width"], fmt) + (" (no CI)" if iv["low"] is None else "")
 
 
 def format_groups(report: dict) -> str:
     """One row per group (mean ± 95 % half-width over its bags), then its bags."""
     gs = report["groups"]
     rows = [[g["name"], str(g["n"]), ",".join("-" if s is None else str(s) for s in g["seeds"]),
-             _pm(g["av"], "{:.4f}"), _pm(g["change_pct"], "{:+.1f}"),
+             _pm(g["av"], ".4f"), _pm(g["change_pct"], "+.1f"),
              "-" if g["change_pct"] is None or g["change_pct"]["low"] is None else
              f"[{g['change_pct']['low']:+.1f}, {g['change_pct']['high']:+.1f}]",
              g["pairing"] or "-"] for g in gs]

@@ -67,11 +67,17 @@ class Interval:
                         self.n, _mul(self.sd, factor), method or self.method, self.confidence)
 
     def text(self, fmt: str = ".3f", unit: str = "") -> str:
-        """'-24.4 ± 3.1 % (n = 4)', or '-24.4 % (n = 1, no interval)'."""
-        u = f" {unit}" if unit else ""
+        """'-24.4 % [-30.1, -18.7] (n = 4)', or '-24.4 % (n = 1, no interval)'."""
         if self.low is None:
-            return f"{self.mean:{fmt}}{u} (n = {self.n}, no interval)"
-        return f"{self.mean:{fmt}} ± {self.half_width:{fmt.lstrip('+')}}{u} (n = {self.n})"
+            return f"{self.mean:{fmt}}{unit} (n = {self.n}, no interval)"
+        return f"{self.mean:{fmt}}{unit} [{self.low:{fmt}}, {self.high:{fmt}}] (n = {self.n})"
+
+
+def pm(mean: float, half_width: float | None, fmt: str = ".3f") -> str:
+    """'0.123 ± 0.004' (mean ± half-width of the interval), the mean alone without one."""
+    if half_width is None:
+        return f"{mean:{fmt}}"
+    return f"{mean:{fmt}} ± {half_width:{fmt.lstrip('+')}}"
 
 
 def _mul(v, factor):

@@ -84,10 +84,7 @@ def _across_roads(a: Case, b: Case) -> Interval:
 
 
 def _iv(iv: Interval, unit: str = " %") -> str:
-    """'-24.4 % [-30.1, -18.7] (n = 4)' or '-24.4 % (n = 1, no interval)'."""
-    if iv.low is None:
-        return f"{iv.mean:+.1f}{unit} (n = {iv.n}, no interval)"
-    return f"{iv.mean:+.1f}{unit} [{iv.low:+.1f}, {iv.high:+.1f}] (n = {iv.n})"
+    return iv.text("+.1f", unit)
 
 
 def _fmt(case: Case) -> str:

@@ -9,7 +9,7 @@ import json
 import math
 from pathlib import Path
 
-from comfort_eval.stats import CONFIDENCE
+from comfort_eval.stats import CONFIDENCE, pm
 
 from .findings import check_all
 from .plan import BENCHMARK, LANE_CHANGES, LONG_DIP, ROADS
@@ -31,11 +31,7 @@ def _num(v, fmt):
 
 def _pm(iv, fmt):
     """'0.1484 ± 0.0031', '0.1484' (n = 1), 'n/a' (no value)."""
-    if iv is None:
-        return "n/a"
-    if iv.low is None:
-        return _num(iv.mean, fmt)
-    return f"{iv.mean:{fmt}} ± {iv.half_width:{fmt.lstrip('+')}}"
+    return "n/a" if iv is None else pm(iv.mean, iv.half_width, fmt)
 
 
 def _ci(iv):
