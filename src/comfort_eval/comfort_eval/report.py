@@ -16,7 +16,7 @@ import math
 from pathlib import Path
 
 from . import groups as G
-from .evaluate import evaluate_run, load_run
+from .evaluate import change_pct, evaluate_run, load_run
 from .stats import pm
 
 
@@ -46,16 +46,15 @@ def build_report(bags, baseline=None, plots_dir=None, imu_topic=None, progress=N
     report = {"baseline": base, "runs": runs}
     if not groups:
         return report
-    by_name = {g.name: g for g in groups}
-    bgroup = by_name[baseline_group] if baseline_group else None
-    for g in sorted(groups, key=lambda g: g is not bgroup):  # the baseline group first
-        refs = G.baseline_avs(g, bgroup, base["av"] if base else None) if g is not bgroup \
-            else [None] * len(g.bags)
-        g.records = [evaluate(b, ref) for b, ref in zip(g.bags, refs, strict=True)]
-        if g is bgroup:  # its own change against the same-seed (or mean) av of itself
-            refs = G.baseline_avs(g, g, None)
-            for r, ref in zip(g.records, refs, strict=True):
-                r["change_pct"] = 100.0 * (r["av"] - ref) / ref
+    bgroup = next((g for g in groups if g.name == baseline_group), None)
+    if bgroup is not None:  # first: its av (per seed) is every other group's reference
+        bgroup.records = [evaluate(b, None) for b in bgroup.bags]
+        for r, ref in zip(bgroup.records, G.baseline_avs(bgroup, bgroup, None), strict=True):
+            r["change_pct"] = change_pct(r["av"], ref)
+    for g in groups:
+        if g is not bgroup:
+            refs = G.baseline_avs(g, bgroup, base["av"] if base else None)
+            g.records = [evaluate(b, ref) for b, ref in zip(g.bags, refs, strict=True)]
         for r, seed in zip(g.records, g.seeds, strict=True):
             r.update(group=g.name, seed=seed)
         runs += g.records
