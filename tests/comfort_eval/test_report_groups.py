@@ -111,3 +111,12 @@ def test_seed_from_the_name_and_glob_lists(bags):
     g = parse_group(f"both={bags}/less__ctrl__s1,{bags}/ctrl_run*")
     assert [p.rsplit("/", 1)[1] for p in g.bags] == ["less__ctrl__s1", "ctrl_run1x",
                                                      "ctrl_run2x", "ctrl_run3x"]
+
+
+def test_group_change_chart_with_error_bars(bags, capsys, tmp_path):
+    from comfort_eval import plots
+
+    rep = json.loads(_report(capsys, "--json", "--group", f"passive={bags}/less__passive__s*",
+                             "--group", f"ctrl={bags}/ctrl_run*", "--baseline-group", "passive"))
+    path = plots.group_change_chart(rep["groups"], tmp_path / "groups_change.png")
+    assert path.stat().st_size > 1000

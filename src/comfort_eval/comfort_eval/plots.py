@@ -143,7 +143,12 @@ def _change_bars(labels, values, path: Path, title: str, errors=None) -> Path:
     fig, ax = plt.subplots(figsize=(max(5, 0.9 * len(values) + 2), 4))
     bars = ax.bar(range(len(values)), values, yerr=errors, capsize=4 if errors else 0,
                   color=["tab:green" if v < 0 else "tab:red" for v in values])
-    ax.bar_label(bars, fmt="%+.1f", fontsize=8, label_type="center" if errors else "edge")
+    if errors:  # beside the error bar, which runs through the bar's middle
+        for b, v in zip(bars, values, strict=True):
+            ax.annotate(f"{v:+.1f}", (b.get_x() + 0.75 * b.get_width(), v / 2), fontsize=8,
+                        ha="center", va="center")
+    else:
+        ax.bar_label(bars, fmt="%+.1f", fontsize=8)
     ax.axhline(0, color="k", lw=0.8)
     ax.set_xticks(range(len(values)), labels, rotation=30, ha="right", fontsize=8)
     ax.set_ylabel("change of comfort value av [%]")
