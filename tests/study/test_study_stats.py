@@ -85,6 +85,9 @@ def test_a_missing_passive_seed_is_an_error(study):
     without = [r for r in runs if not (r.controller == "passive" and r.seed == 2)]
     with pytest.raises(ValueError, match="no passive benchmark run for less seed 2"):
         evaluate_study(without, d, jobs=1)
+    more = plan.default_study(seeds=(1, 9), duration_s=2.0, roads=("less",), presets=())
+    with pytest.raises(ValueError, match=r"1 run\(s\) not recorded .*less__passive__s9"):
+        evaluate_study(more, d, jobs=1)
 
 
 @pytest.mark.parametrize("argv, seeds", [

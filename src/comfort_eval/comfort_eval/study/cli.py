@@ -12,6 +12,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from cab_controller.presets import PRESETS
+from comfort_eval.evaluate import EvalError
 from road_rig.scenarios import ROAD_MAPPING
 
 from . import plan
@@ -124,7 +125,7 @@ def main(argv=None) -> int:
         run_s = time.monotonic() - t0
         print("study: evaluating the bags", flush=True)
         results = evaluate_study(runs, study_dir, jobs=a.jobs)
-    except (RuntimeError, ValueError, OSError) as exc:
+    except (RuntimeError, ValueError, OSError, EvalError) as exc:
         print(f"cabrig_study: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

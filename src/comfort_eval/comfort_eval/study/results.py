@@ -37,6 +37,10 @@ def evaluate_study(runs: list[Run], study_dir: Path, jobs: int = 2) -> list[dict
                if BENCHMARK not in {r.controller for r in rs}]
     if missing:
         raise ValueError(f"no {BENCHMARK} benchmark run for {', '.join(missing)}")
+    absent = [r.name for r in runs if not (study_dir / r.name / "metadata.yaml").is_file()]
+    if absent:
+        raise ValueError(f"{len(absent)} run(s) not recorded in {study_dir}: "
+                         f"{', '.join(absent)} (run the study without --report-only)")
     with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
         base_runs = [next(r for r in rs if r.controller == BENCHMARK) for rs in by_road.values()]
         bases = dict(zip([(r.scenario, r.seed) for r in base_runs],
