@@ -55,6 +55,7 @@ def test_study_help_and_bad_options():
     p = subprocess.run([str(REPO / "run.sh"), "--help"], capture_output=True, text=True,
                        timeout=120)
     assert p.returncode == 0 and "--full" in p.stdout
+    assert "--seeds N" in p.stdout and "--seed-list" in p.stdout and "first seed" in p.stdout
     p = subprocess.run([str(REPO / "run.sh"), "--controllers", "nope"], capture_output=True,
                        text=True, timeout=120)
     assert p.returncode == 2 and "unknown controller preset 'nope'" in p.stderr
