@@ -19,8 +19,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
-from scipy import stats
 
+from comfort_eval.stats import mean_ci, pm
 from comfort_eval.study.offline import run_case
 from comfort_eval.study.thesis import THESIS
 from road_rig.scenarios import ROAD_LEVEL, build
@@ -47,13 +47,9 @@ def run_all(jobs, pool):
     return {job[:3]: r for job, r in pool.map(_one, jobs)}
 
 
-def mean_ci(x) -> str:
-    x = np.asarray(x, float)
-    m = x.mean()
-    if x.size < 2:
-        return f"{m:.2f}"
-    h = stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size)
-    return f"{m:.2f} ± {h:.2f}"
+def mean_pm(x) -> str:
+    iv = mean_ci(x)
+    return pm(iv.mean, iv.half_width, ".2f")
 
 
 def main():
@@ -118,17 +114,17 @@ def main():
         row = THESIS[p]
         cells = []
         for road in ROADS:
-            cells += [mean_ci([res[p, road, s].max_force_n / 1e3 for s in seeds]),
+            cells += [mean_pm([res[p, road, s].max_force_n / 1e3 for s in seeds]),
                       f"{row.max_force_kn[road]:g}"]
         for road in ROADS:
             change = [100 * (res[p, road, s].av / res["passive", road, s].av - 1) for s in seeds]
-            cells += [mean_ci(change), f"{row.change_pct[road]:+g}"]
+            cells += [mean_pm(change), f"{row.change_pct[road]:+g}"]
         kind = "fitted" if p in FITTED else "predicted"
         print(f"| {p} | {row.force_table}, {row.comfort_table} | " + " | ".join(cells)
               + f" | {kind} (force) |")
     for road in ROADS:
         print(f"\npassive av {road}: "
-              + mean_ci([res["passive", road, s].av for s in seeds]) + " m/s^2")
+              + mean_pm([res["passive", road, s].av for s in seeds]) + " m/s^2")
 
 
 if __name__ == "__main__":

@@ -50,18 +50,18 @@ def family(preset: str) -> str:
 
 
 def hardware(preset: str) -> str:
-    """Damper hardware of a preset in the study: passive (the benchmark's passive damper curve),
-    active (force actuators), or semi_active_ideal for semi-active presets, as in the thesis
-    ("the damping force ... is set to zero when the system is in low state", Section 6.1).
-    The realistic CDC valve (`semi_active`: c_min, c_max, valve lag) is rig.sh's default."""
+    """Damper hardware of a preset in the study: the thesis's ideal ones (Section 6.1),
+    active_ideal (force = command) for active presets, semi_active_ideal ("the damping force ...
+    is set to zero when the system is in low state") for semi-active ones, passive (the damper
+    curve) for the benchmark. rig.sh's defaults are the realistic `active` and `semi_active`."""
     p = get_preset(preset)
     if p.family == "passive":
         return "passive"
-    return "semi_active_ideal" if p.semi_active else "active"
+    return "semi_active_ideal" if p.semi_active else "active_ideal"
 
 
 def is_active(preset: str) -> bool:
-    return hardware(preset) == "active"
+    return hardware(preset) == "active_ideal"
 
 
 @dataclass(frozen=True)
