@@ -58,6 +58,7 @@ class Reference:
                                                   g("cab.w_r"))
         self.a, self.b = g("chassis.a"), g("chassis.b")
         self.h_cg, self.h_s = g("chassis.h_cg"), g("chassis.h_s")
+        self.h_p = g("chassis.h_pitch")                       # pitch centre above ground
         self.h_ra = self.h_cg - self.h_s                      # roll axis above ground
         self.z_m = g("cab.z_mount")
         # cab CoG in ground coordinates (x from the sprung CoG, z above ground)
@@ -89,7 +90,7 @@ class Reference:
         """Displacement of the frame point P = (x from the sprung CoG, y, z above ground): the
         frame's deformation in its own axes first (the local twist about the roll axis, the
         bending's section rotation about the pitch-centre height and its deflection), then the
-        rigid roll about the roll axis, pitch about the sprung CoG and heave."""
+        rigid roll about the roll axis, pitch about the pitch centre and heave."""
         P = np.asarray(P, float)
         X = P[0]
         pt = P.copy()
@@ -98,11 +99,11 @@ class Reference:
             pt = c_roll + rot(q[14] * self.twist(X), 0.0) @ (pt - c_roll)
             eps = 1e-6
             slope = -(self.bend(X + eps) - self.bend(X - eps)) / (2 * eps) * q[13]
-            sec = np.array([X, 0, self.h_cg])
+            sec = np.array([X, 0, self.h_p])
             pt = sec + rot(0.0, slope) @ (pt - sec) + np.array([0, 0, self.bend(X) * q[13]])
         c_roll = np.array([0, 0, self.h_ra])
         pt = c_roll + rot(q[4], 0.0) @ (pt - c_roll)
-        c_pitch = np.array([0, 0, self.h_cg])
+        c_pitch = np.array([0, 0, self.h_p])
         pt = c_pitch + rot(0.0, q[5]) @ (pt - c_pitch)
         return np.array([0, 0, q[3]]) + pt - P
 
@@ -139,7 +140,7 @@ class Reference:
         front_x = self.cab_x + self.l_f
         V += 0.5 * v["cab.k_arb"] * (q[1] - q[4] - q[14] * self.twist(front_x)) ** 2
         V += self.m_c * G * q[0]            # the cab CoG's height (linear: no stiffness)
-        # the frame's weight at its CoG (roll about the roll axis, pitch about the sprung CoG)
+        # the frame's weight at its CoG (roll about the roll axis, pitch about the pitch centre)
         V += self.m_fr * G * self.frame_point(q, [self.fr_x, 0, self.fr_z], flex=False)[2]
         for ax, x, iz in (("axle_front", self.a, 6), ("axle_rear", -self.b, 8)):
             s, ks, kt, tr = (v[f"{ax}.{k}"] for k in ("s", "k_s", "k_t", "track"))

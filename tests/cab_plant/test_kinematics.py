@@ -50,10 +50,10 @@ def d2(x, dt):
 
 def test_locked_cab_reads_the_frames_rigid_body_accelerations():
     """Very stiff mounts and a rigid frame: at each cab IMU, the frame's acceleration at that
-    point, a_x = (Z - h_cg) theta_dd - Y r_dot, a_y = v_y_dot + v r + X r_dot - (Z - h_ra) phi_dd,
+    point, a_x = (Z - h_p) theta_dd - Y r_dot, a_y = v_y_dot + v r + X r_dot - (Z - h_ra) phi_dd,
     a_z = z_dd + Y phi_dd - X theta_dd (X from the sprung CoG, Z above ground: the lever arms of
-    the cab's geometry), tilted like the frame. This is the case the old model got wrong
-    (a_x = -0.17 theta_dd instead of +(Z - h_cg) theta_dd)."""
+    the cab's geometry; h_p the pitch centre), tilted like the frame. This is the case the old model got wrong
+    (a_x = -0.17 theta_dd instead of +(Z - h_p) theta_dd)."""
     v = load_vehicle()
     stiff = {"cab.k_f": 5e8, "cab.k_r": 5e8, "cab.k_x_front": 5e8, "cab.k_y_front": 5e8,
              "cab.k_y_rear": 5e8, "cab.k_arb": 5e9, "frame.f_bend": 300.0,
@@ -72,7 +72,7 @@ def test_locked_cab_reads_the_frames_rigid_body_accelerations():
     for name in CAB_IMUS:
         px, py, pz = p.sensor_pos[name]
         X, Y, Z = p.x_c + px, py, cab_z + pz
-        want = np.column_stack([(Z - p.h_cg) * ths - Y * r,
+        want = np.column_stack([(Z - p.h_pitch) * ths - Y * r,
                                 vy + V70 * w[1:-1, 16] + X * r - (Z - h_ra) * phs,
                                 zs + Y * phs - X * ths])
         got = np.array([acceleration(f.imu[name]) for f in frames[1:-1]])
@@ -85,7 +85,7 @@ def test_locked_cab_reads_the_frames_rigid_body_accelerations():
             checked += 1
     assert checked == 9
     # the longitudinal lever of the B-pillar is its height above the pitch centre
-    assert cab_z + p.sensor_pos["b_pillar"][2] - p.h_cg == pytest.approx(1.39)
+    assert cab_z + p.sensor_pos["b_pillar"][2] - p.h_pitch == pytest.approx(2.0)
 
 
 @pytest.mark.parametrize("configuration", ["rig", "driving"])

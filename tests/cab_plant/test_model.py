@@ -135,7 +135,8 @@ def test_frame_modes_are_the_modal_data(vehicle):
     # (1 uN/m: attached, but nothing to a frame mode of MN/m)
     # the cab's weight on mounts at the pitch and roll centre's height: no gravity stiffness
     v = dict(undamped(vehicle), **free, **{"frame.zeta_bend": 0.03, "frame.zeta_tors": 0.02,
-                                           "cab.z_mount": vehicle["chassis.h_cg"]})
+                                           "cab.z_mount": vehicle["chassis.h_cg"],
+                                           "chassis.h_pitch": vehicle["chassis.h_cg"]})
     ev = modes(TruckModel(v, "passive_linear")._core.A[0])
     for f, zeta in ((v["frame.f_bend"], 0.03), (v["frame.f_tors"], 0.02)):
         hit = ev[np.argmin(np.abs(np.abs(ev) / 2 / np.pi - f))]

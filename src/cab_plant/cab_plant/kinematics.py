@@ -4,7 +4,9 @@ point velocities and body rates (docs/cab_plant.md, "Degrees of freedom").
 Coordinates q (REP-103, from static equilibrium), index:
   0 z_c, 1 phi_c, 2 theta_c  cab heave at its CoG, roll and pitch about its CoG (absolute)
   3 z_s, 4 phi_s, 5 theta_s  sprung frame: heave at the sprung CoG, roll about the roll axis
-                             (h_s below the CoG), pitch about the sprung CoG
+                             (h_s below the CoG), pitch about the pitch centre (h_pitch above
+                             ground under the sprung CoG: the frame point with no fore-aft
+                             motion)
   6 z_f, 7 phi_f             front axle heave and roll
   8 z_r, 9 phi_r             rear axle heave and roll
   10 x_c, 11 y_c, 12 psi_c   cab CoG longitudinal and lateral displacement and yaw, relative to
@@ -82,8 +84,8 @@ class Kinematics:
 
     def frame_point(self, X: float, Y: float, Z: float, flex: bool = True) -> np.ndarray:
         """(3, NW) map of the frame point at X (ahead of the sprung CoG), Y, Z (above ground):
-        heave + roll about the roll axis + pitch about the sprung CoG (+ the frame's bending and
-        torsion modes), and the single-track lateral motion."""
+        heave + roll about the roll axis + pitch about the pitch centre (+ the frame's bending
+        and torsion modes), and the single-track lateral motion."""
         p = self.p
         roll, pitch = self.frame_roll(X, flex), self.frame_pitch(X, flex)
         V = np.zeros((3, NW))
@@ -91,7 +93,7 @@ class Kinematics:
         if flex:
             V[2, Q_B] = bending_shape(self._xi(X))[0]
         V[1] = -(Z - self.h_ra) * roll + e(VY) + X * e(R)
-        V[0] = (Z - p.h_cg) * pitch - Y * e(R)
+        V[0] = (Z - p.h_pitch) * pitch - Y * e(R)
         return V
 
     # ------------------------------------------------------------------ cab

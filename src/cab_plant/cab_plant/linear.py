@@ -49,8 +49,9 @@ def _geometric_stiffness(p: TruckParams, kin: Kinematics) -> np.ndarray:
     """(NQ, NQ) gravity's first-order effect (second-order potential) of the vertical loads on
     the cab and the frame: a load F_z (+ up) at a point p_z above the point its body rotates
     about adds F_z p_z to the body's roll and pitch stiffness (the cab hangs its weight on mounts
-    h_c below its CoG: -m_c g h_c; the frame carries its own weight and the cab's above its roll
-    axis). The axles' loads act at the roll and pitch centres (Segel's single-track model)."""
+    h_c below its CoG: -m_c g h_c; the frame carries its own weight and the cab's relative to its
+    roll axis and pitch centre). The axles' loads act at the roll and pitch centres (Segel's
+    single-track model)."""
     c, fr = p.cab, p.frame_body
     K = np.zeros((NQ, NQ))
     for angle in (PHI_C, TH_C):
@@ -63,7 +64,7 @@ def _geometric_stiffness(p: TruckParams, kin: Kinematics) -> np.ndarray:
         roll = kin.frame_roll(X, flex)[:NQ]
         pitch = kin.frame_pitch(X, flex)[:NQ]
         K += f_z * (Z - kin.h_ra) * np.outer(roll, roll)
-        K += f_z * (Z - p.h_cg) * np.outer(pitch, pitch)
+        K += f_z * (Z - p.h_pitch) * np.outer(pitch, pitch)
     return K
 
 

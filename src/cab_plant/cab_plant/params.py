@@ -38,6 +38,7 @@ _SCALARS = {
     "passive_damper.v_friction": "pos",
     "chassis.m_s": "pos", "chassis.I_xx": "pos", "chassis.I_yy": "pos", "chassis.I_zz": "pos",
     "chassis.a": "pos", "chassis.b": "pos", "chassis.h_cg": "pos", "chassis.h_s": "nonneg",
+    "chassis.h_pitch": "nonneg",
     "handling.steering_ratio": "pos", "handling.C_f": "nonneg", "handling.C_r": "nonneg",
     "hardware.semi_active.c_min": "nonneg", "hardware.semi_active.c_max": "pos",
     "hardware.semi_active.tau_valve": "pos", "hardware.semi_active.f_friction": "nonneg",
@@ -85,6 +86,7 @@ class TruckParams:
     I_zz: float          # kg m^2, yaw inertia of the truck about the sprung CoG
     h_cg: float          # m, sprung CoG above ground
     h_s: float           # m, sprung CoG above the roll axis
+    h_pitch: float       # m, the frame's pitch centre above ground
     a: float             # m, front axle ahead of the sprung CoG
     b: float             # m, rear axle behind the sprung CoG
     C_f: float           # N/rad, front cornering stiffness
@@ -207,6 +209,7 @@ def truck_params(vehicle: dict, configuration: str = "rig") -> TruckParams:
     params = TruckParams(
         cab=cab, m_s=val["chassis.m_s"], I_xx=val["chassis.I_xx"], I_yy=val["chassis.I_yy"],
         I_zz=val["chassis.I_zz"], h_cg=val["chassis.h_cg"], h_s=val["chassis.h_s"],
+        h_pitch=val["chassis.h_pitch"],
         a=a, b=b, C_f=val["handling.C_f"], C_r=val["handling.C_r"],
         i_s=val["handling.steering_ratio"], front=front, rear=rear, x_c=x_c,
         corner_xy=np.array([[l_f, w_f], [l_f, -w_f], [-l_r, w_r], [-l_r, -w_r]]),

@@ -92,6 +92,10 @@
       h_cg: 1.16         # m, sprung CoG above ground, ballast at 1.15 m; ref sec 2 h_s,rig (M)
       h_s: 0.24          # m, sprung CoG above the roll axis: roll centres 0.80 / 1.00 m (ref sec 3)
                          #   give 0.92 m under the sprung CoG (M)
+      h_pitch: 0.55      # m, the frame's pitch centre above ground (the frame point with no fore-aft
+                         #   motion): the tyres hold the axles fore-aft on the posts (or the road),
+                         #   the springs hold the frame at about wheel-centre height (315/80R22.5
+                         #   loaded radius ~0.5 m); no source for the linkage (L)
     frame:               # the flexible frame (thesis sec 3.1: the comfort value rises with it)
       front: 1.45        # m, frame front end ahead of the front axle (the cab's front mounts sit 1.33 m
                          #   ahead of it) (L)
