@@ -3,11 +3,14 @@
 # the ROS environment every cabrig script relies on. Safe to source more than once.
 #   CABRIG_VENV   where the venv lives (default: <repo>/.venv)
 #   PYTHON        interpreter used to create it (default: python3)
+#   CABRIG_DDS_PROFILE  loopback (default): Fast DDS uses the shipped profile, every socket on
+#                 127.0.0.1 (unless FASTRTPS_DEFAULT_PROFILES_FILE names a profile of your own);
+#                 none: no cabrig profile, e.g. to spread nodes over machines (README)
 CABRIG_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export CABRIG_ROOT
 CABRIG_VENV="${CABRIG_VENV:-$CABRIG_ROOT/.venv}"
 
-# Traffic stays on this machine unless the user says otherwise.
+# Traffic stays on this machine unless the user says otherwise (and, below, on loopback).
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export PYTHONUNBUFFERED=1
@@ -42,3 +45,12 @@ cabrig_setup || { echo "cabrig: environment set-up failed" >&2; return 1 2>/dev/
 export VIRTUAL_ENV="$CABRIG_VENV"
 export PATH="$CABRIG_VENV/bin:$PATH"
 export AMENT_PREFIX_PATH="$CABRIG_VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+
+# Loopback only by default: the shipped Fast DDS profile (cabrig_common/dds.py has the rules).
+_cabrig_dds=$("$CABRIG_VENV/bin/python" -m cabrig_common.dds env) &&
+  eval "$_cabrig_dds" ||
+  { echo "cabrig: DDS network set-up failed" >&2; return 1 2>/dev/null || exit 1; }
+unset _cabrig_dds
+
+# Remove Fast DDS shared-memory files left by killed processes (only those no live process holds).
+cabrig_clean_shm() { "$CABRIG_VENV/bin/python" -m cabrig_common.dds clean-shm --quiet; }

@@ -45,7 +45,8 @@ options:
   --quiet               no progress line
   -h, --help            this help
 
-environment: ROS_DOMAIN_ID (default 0); ROS_AUTOMATIC_DISCOVERY_RANGE (default LOCALHOST).
+environment: ROS_DOMAIN_ID (default 0); CABRIG_DDS_PROFILE (default loopback: every socket on
+127.0.0.1; none to spread nodes over machines, see README); ROS_AUTOMATIC_DISCOVERY_RANGE.
 exit status: 0 run completed, 1 run failed (see DIR/logs/), 2 invalid options, 130 interrupted.
 USAGE
 }
@@ -83,6 +84,7 @@ done
 
 # shellcheck source=scripts/env.sh
 source "$(dirname "${BASH_SOURCE[0]}")/env.sh" || exit 1
+cabrig_clean_shm  # stale Fast DDS shared memory of killed runs (live processes' stays)
 SETTINGS=$(python -m comfort_eval.study.rigargs "${CHECK_ARGS[@]}") || exit 2
 eval "$SETTINGS"
 [ -n "$TIMEOUT" ] || TIMEOUT=$(python -c "print(120 + 20 * $DURATION)")

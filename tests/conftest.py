@@ -1,20 +1,99 @@
-"""Shared fixtures: a ROS environment of the test's own, node processes ended by PID."""
+"""Shared fixtures: a ROS environment of the test's own, node processes ended by PID.
+
+Marker `graph`: every test that starts node processes or a ROS node in the test process carries
+it, so `./test.sh -m "not graph"` runs the unit tests alone. Tests using the `nodes` or
+`ros_domain` fixture get it automatically; others mark themselves (`@pytest.mark.graph`). The
+autouse guard `_graph_guard` makes an unmarked test that does start one fail (see there).
+"""
 
 import os
 import signal
 import subprocess
 import sys
 import time
+from functools import cache
+from importlib.metadata import entry_points
 from pathlib import Path
 
 import pytest
 
+from cabrig_common.dds import apply_network_defaults, clean_shm
+
+# The network default of every script (loopback profile; cabrig_common.dds), for this process
+# (the tests' own TestNodes) and every node process it starts.
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+apply_network_defaults()
 os.environ.setdefault("MPLBACKEND", "Agg")
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 _DOMAIN_BASE = os.getpid() % 200  # per pytest run; each test adds its own offset
 _domain_counter = iter(range(10_000))
+
+
+GRAPH_FIXTURES = {"nodes", "ros_domain"}
+# What an unmarked test's child processes get instead of a domain: rcl refuses it in
+# rclpy.init ("ROS_DOMAIN_ID is not an integral number"), so no node can start there.
+NO_GRAPH_DOMAIN = "unmarked_test_mark_it_graph"
+
+
+def pytest_sessionstart(session):
+    """Remove shared-memory segments that killed runs left (only those no live process holds)."""
+    print(clean_shm(), file=sys.stderr)
+
+
+@pytest.hookimpl(tryfirst=True)  # before `-m` deselects by marker
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if GRAPH_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.graph)
+
+
+@cache
+def _node_executables() -> frozenset[str]:
+    """Console scripts of the cabrig packages that start a ROS node (node_runner.main_for)."""
+    names = set()
+    for e in entry_points(group="console_scripts"):
+        if e.module.split(".")[0] in _CABRIG_PACKAGES:
+            if getattr(e.load(), "__qualname__", "").startswith("main_for."):
+                names.add(e.name)
+    return frozenset(names)
+
+
+_CABRIG_PACKAGES = {"cabrig_common", "cab_plant", "road_rig", "cab_controller", "comfort_eval",
+                    "cabrig_study"}
+
+
+def _not_marked(what: str):
+    pytest.fail(f"this test {what} but is not marked `graph` (use the `nodes`/`ros_domain` "
+                "fixture or @pytest.mark.graph; tests/conftest.py)", pytrace=False)
+
+
+class _UnmarkedPopen(subprocess.Popen):
+    """Popen for tests without the marker: no node executable, no ROS domain for children."""
+
+    def __init__(self, args, *rest, env=None, **kw):
+        argv = [args] if isinstance(args, str | os.PathLike) else list(args)
+        exe = Path(str(argv[0])).name if argv else ""
+        if exe in _node_executables() and not {"-h", "--help"} & {str(a) for a in argv[1:]}:
+            _not_marked(f"starts the node executable {exe}")
+        env = dict(os.environ if env is None else env, ROS_DOMAIN_ID=NO_GRAPH_DOMAIN)
+        super().__init__(args, *rest, env=env, **kw)
+
+
+@pytest.fixture(autouse=True)
+def _graph_guard(request, monkeypatch):
+    """A test without the `graph` marker may not start a ROS node: rclpy.init in the test
+    process fails it at once, so does starting a node executable (but `--help`); any other child
+    (rig.sh, a script) gets an invalid ROS_DOMAIN_ID, so a node it starts exits at rclpy.init."""
+    if request.node.get_closest_marker("graph") is None:
+        import rclpy
+
+        def refuse_init(*args, **kwargs):
+            _not_marked("starts a ROS node in the test process (rclpy.init)")
+
+        monkeypatch.setattr(rclpy, "init", refuse_init)
+        monkeypatch.setattr(subprocess, "Popen", _UnmarkedPopen)
+    yield
 
 
 @pytest.fixture
@@ -40,7 +119,9 @@ class NodeProcesses:
         params: dict | None = None,
         name: str | None = None,
         params_file: str | Path | None = None,
+        env: dict[str, str | None] | None = None,
     ) -> subprocess.Popen:
+        """Start `executable`; `env` changes its environment (a value None removes a variable)."""
         cmd = [str(BIN / executable), *args]
         ros = []
         if name:
@@ -53,7 +134,14 @@ class NodeProcesses:
             cmd += ["--ros-args", *ros]
         label = name or executable
         log = open(self.log_dir / f"{label}-{len(self.procs)}.log", "wb")
-        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        environ = dict(os.environ)
+        for k, v in (env or {}).items():
+            if v is None:
+                environ.pop(k, None)
+            else:
+                environ[k] = v
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                                env=environ)
         proc.log_path = Path(log.name)
         self.procs.append((label, proc))
         return proc

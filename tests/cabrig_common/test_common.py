@@ -1,6 +1,7 @@
 """cabrig_common: message checks, validated parameters, the vehicle file, the node runner."""
 
 import math
+import os
 import subprocess
 import sys
 
@@ -41,7 +42,7 @@ def test_read_joint_state_reorders_and_validates():
 
 
 @pytest.fixture
-def node():
+def node(ros_domain):
     ctx = Context()
     rclpy.init(context=ctx)
     n = rclpy.create_node("params_test", context=ctx)
@@ -71,7 +72,7 @@ def test_paramset_refuses_bad_live_changes_and_keeps_old_value(node):
     assert isinstance(ps.values["c_sky"], float)
 
 
-def test_paramset_start_errors_list_every_problem():
+def test_paramset_start_errors_list_every_problem(ros_domain):
     ctx = Context()
     rclpy.init(context=ctx, args=["x", "--ros-args", "-p", "c_sky:=-3.0", "-p", "v0:=7.0"])
     n = rclpy.create_node("params_bad", context=ctx)
@@ -106,7 +107,7 @@ def test_vehicle_file_is_a_ros_params_file_with_units_and_sources():
         load_vehicle(__file__)
 
 
-def test_node_runner_help_and_config_error(tmp_path):
+def test_node_runner_help_and_config_error(tmp_path, ros_domain):
     script = tmp_path / "n.py"
     script.write_text(
         "from cabrig_common.node_runner import CabrigNode, main_for\n"
@@ -119,15 +120,18 @@ def test_node_runner_help_and_config_error(tmp_path):
         "main_for(N, 'usage: n [--ros-args ...]')()\n"
     )
 
-    def run(*args):
+    def run(*args, **env):
         cmd = [sys.executable, str(script), *args]
-        return subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=60,
+                              env=dict(os.environ, **env))
 
     r = run("--help")
     assert r.returncode == 0 and "usage: n" in r.stdout
     r = run("--ros-args", "-p", "gain:=-2.0")
     assert r.returncode == 2 and "gain" in r.stderr
     assert run().returncode == 3  # finish(code) ends the process with that code
+    r = run(CABRIG_DDS_PROFILE="wan")
+    assert r.returncode == 2 and "error: CABRIG_DDS_PROFILE='wan'; valid: loopback" in r.stderr
 
 
 def test_passive_damper_curve_plant_and_controller_agree_beyond_the_table():

@@ -5,7 +5,9 @@ prints the help and exits 0. SIGINT/SIGTERM end the run cleanly (exit 0). A `Con
 raised while the node is built is printed as `error: ...` and exits 2. A node that finishes
 its job calls `node.finish(code)`. The executor is rclpy's EventsExecutor (about twice the
 message rate of the default one); `CABRIG_EXECUTOR=single` switches back to the
-SingleThreadedExecutor. Never call the EventsExecutor's spin() without a timeout (rclpy 7.1.6
+SingleThreadedExecutor. Before `rclpy.init` it applies cabrig's DDS network default (the
+loopback profile unless the user chose otherwise, `cabrig_common.dds`; a bad choice is an
+`error: ...`, exit 2). Never call the EventsExecutor's spin() without a timeout (rclpy 7.1.6
 hangs there); spin in slices as `run` does.
 """
 
@@ -17,6 +19,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 
+from .dds import DdsSetupError, apply_network_defaults
 from .params import ConfigError
 
 
@@ -54,6 +57,11 @@ def run(node_factory, help_text: str, argv=None) -> int:
     if wants_help(argv):
         print(help_text.strip())
         return 0
+    try:
+        apply_network_defaults()
+    except DdsSetupError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     rclpy.init(args=argv)
     node = None
     code = 0
