@@ -9,15 +9,23 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>cabrig_common</exec_depend>
+  <exec_depend>cab_controller</exec_depend>
+  <exec_depend>road_rig</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- no rosdistro keys for these: pip keys defined in rosdep/cabrig.yaml (README) -->
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-lz4-pip</exec_depend>
+  <exec_depend>python3-zstandard-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
