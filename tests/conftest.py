@@ -30,6 +30,7 @@ _DOMAIN_BASE = os.getpid() % 200  # per pytest run; each test adds its own offse
 _domain_counter = iter(range(10_000))
 
 
+pytest_plugins = ["pytester"]  # tests/test_graph_marker.py
 GRAPH_FIXTURES = {"nodes", "ros_domain"}
 # What an unmarked test's child processes get instead of a domain: rcl refuses it in
 # rclpy.init ("ROS_DOMAIN_ID is not an integral number"), so no node can start there.
@@ -50,11 +51,14 @@ def pytest_collection_modifyitems(items):
 
 @cache
 def _node_executables() -> frozenset[str]:
-    """Console scripts of the cabrig packages that start a ROS node (node_runner.main_for)."""
+    """Console scripts of the cabrig packages that start a ROS node (made by node_runner.main_for
+    or a package's own `_main_for` around node_runner.run)."""
     names = set()
     for e in entry_points(group="console_scripts"):
         if e.module.split(".")[0] in _CABRIG_PACKAGES:
-            if getattr(e.load(), "__qualname__", "").startswith("main_for."):
+            main = e.load()
+            if "main_for" in getattr(main, "__qualname__", "") or \
+                    getattr(main, "__module__", "") == "cabrig_common.node_runner":
                 names.add(e.name)
     return frozenset(names)
 
