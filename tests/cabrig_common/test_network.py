@@ -44,7 +44,8 @@ def test_profile_uses_only_shm_and_udp_on_loopback():
 
 def test_profile_elements_exist_in_the_installed_fast_dds_schema():
     """Every element the profile uses is declared in the XSD shipped with the Fast DDS wheels
-    (2.14); Fast DDS ignores a profile it cannot parse and falls back to every interface."""
+    (2.14); Fast DDS ignores a profile it cannot parse and falls back to every interface.
+    (The whole file also validates against that XSD with lxml, not a cabrig dependency.)"""
     xsd = Path(sys.prefix) / "share" / "fastRTPS_profiles.xsd"
     if not xsd.exists():
         pytest.skip("no fastRTPS_profiles.xsd in this environment")
@@ -66,7 +67,8 @@ def test_profile_elements_exist_in_the_installed_fast_dds_schema():
     ({"FASTDDS_DEFAULT_PROFILES_FILE": "/etc/mine.xml"}, {"profile": False, "range": "LOCALHOST"}),
 ])
 def test_network_defaults(env, expected):
-    out = dict(env, **dds.network_defaults(env))
+    out = dict(env)
+    dds.apply_network_defaults(out)
     shipped = str(dds.profile_path())
     if expected["profile"]:
         assert out["FASTRTPS_DEFAULT_PROFILES_FILE"] == shipped
@@ -75,6 +77,14 @@ def test_network_defaults(env, expected):
         assert shipped not in out.values()
     assert out["ROS_AUTOMATIC_DISCOVERY_RANGE"] == expected["range"]
     assert dds.network_defaults(out) == {}  # applying twice changes nothing (nested scripts)
+
+
+def test_opting_out_in_a_shell_where_the_profile_was_set():
+    env = {}
+    dds.apply_network_defaults(env)
+    env["CABRIG_DDS_PROFILE"] = "none"
+    dds.apply_network_defaults(env)
+    assert not set(dds.PROFILE_VARS) & set(env)
 
 
 def test_bad_choice_and_broken_profile_are_refused(tmp_path):

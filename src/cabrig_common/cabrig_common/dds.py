@@ -7,7 +7,8 @@ participant opens is bound to 127.0.0.1. scripts/env.sh exports them (`python -m
 cabrig_common.dds env`), the node runner applies them before `rclpy.init` (so `ros2 run` gets
 them too) and so do the tests. The rules:
 
-- `CABRIG_DDS_PROFILE=none`: cabrig sets no profile (Fast DDS's own defaults, or the user's);
+- `CABRIG_DDS_PROFILE=none`: cabrig sets no profile (Fast DDS's own defaults, or the user's;
+  the shipped one is removed again if an outer script had set it);
   `ROS_AUTOMATIC_DISCOVERY_RANGE` defaults to LOCALHOST as before. This is the opt-out for
   spreading nodes over machines (README, "Several machines").
 - A profile of the user's own (`FASTRTPS_DEFAULT_PROFILES_FILE` or
@@ -72,8 +73,8 @@ def _is_shipped(value: str) -> bool:
         return False
 
 
-def network_defaults(environ=None) -> dict[str, str]:
-    """The variables to set (only those that change) for cabrig's network default."""
+def network_defaults(environ=None) -> dict[str, str | None]:
+    """The variables to set (only those that change; None: unset) for cabrig's network default."""
     env = os.environ if environ is None else environ
     choice = env.get(CHOICE_VAR, "") or "loopback"
     if choice not in CHOICES:
@@ -81,25 +82,32 @@ def network_defaults(environ=None) -> dict[str, str]:
             f"{CHOICE_VAR}={choice!r}; valid: loopback (default: the shipped loopback profile), "
             "none (no cabrig profile, e.g. to spread nodes over machines)"
         )
-    out: dict[str, str] = {}
+    out: dict[str, str | None] = {}
     users = [env[v] for v in PROFILE_VARS if env.get(v)]
-    shipped = choice == "loopback" and (not users or all(_is_shipped(v) for v in users))
-    if shipped:
+    ours = bool(users) and all(_is_shipped(v) for v in users)  # set by an outer cabrig script
+    if choice == "loopback" and (ours or not users):
         path = profile_path()
         check_profile(path)
         out.update({v: str(path) for v in PROFILE_VARS if env.get(v) != str(path)})
         if env.get(RANGE_VAR, "") in ("", "LOCALHOST"):
             out[RANGE_VAR] = "SYSTEM_DEFAULT"
-    elif not env.get(RANGE_VAR):
+        return out
+    if choice == "none" and ours:  # opted out in a shell where env.sh had set the profile
+        out.update(dict.fromkeys(v for v in PROFILE_VARS if v in env))
+    if not env.get(RANGE_VAR):
         out[RANGE_VAR] = "LOCALHOST"
     return out
 
 
-def apply_network_defaults(environ=None) -> dict[str, str]:
-    """Set `network_defaults` in `environ` (default os.environ); returns what was set."""
+def apply_network_defaults(environ=None) -> dict[str, str | None]:
+    """Set `network_defaults` in `environ` (default os.environ); returns what changed."""
     env = os.environ if environ is None else environ
     changes = network_defaults(env)
-    env.update(changes)
+    for k, v in changes.items():
+        if v is None:
+            env.pop(k, None)
+        else:
+            env[k] = v
     return changes
 
 
@@ -134,7 +142,7 @@ def main(argv=None) -> int:
             print(f"error: {exc}", file=sys.stderr)
             return 2
         for k, v in changes.items():
-            print(f"export {k}={_shell_quote(v)}")
+            print(f"unset {k}" if v is None else f"export {k}={_shell_quote(v)}")
         return 0
     if args in (["clean-shm"], ["clean-shm", "--quiet"]):
         summary = clean_shm()

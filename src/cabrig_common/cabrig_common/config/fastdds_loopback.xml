@@ -9,8 +9,8 @@
   the tests set it when the user has set no profile of their own); CABRIG_DDS_PROFILE=none turns
   it off, e.g. to spread nodes over machines (README, "Several machines").
 -->
-<dds>
-  <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
     <transport_descriptors>
       <transport_descriptor>
         <transport_id>cabrig_shm</transport_id>
