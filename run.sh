@@ -8,4 +8,5 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 # shellcheck source=scripts/env.sh
 source "$(dirname "$0")/scripts/env.sh"
 cd "$CABRIG_ROOT"
+cabrig_clean_shm  # once for the whole study (its rig.sh runs then skip it)
 exec cabrig_study "$@"

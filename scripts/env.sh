@@ -53,4 +53,10 @@ _cabrig_dds=$("$CABRIG_VENV/bin/python" -m cabrig_common.dds env) &&
 unset _cabrig_dds
 
 # Remove Fast DDS shared-memory files left by killed processes (only those no live process holds).
-cabrig_clean_shm() { "$CABRIG_VENV/bin/python" -m cabrig_common.dds clean-shm --quiet; }
+# Once per top-level command: a study's parallel rig.sh runs inherit CABRIG_SHM_CLEANED and skip
+# it, so no clean-up runs while a sibling run's nodes are starting.
+cabrig_clean_shm() {
+  [ -n "${CABRIG_SHM_CLEANED:-}" ] && return 0
+  "$CABRIG_VENV/bin/python" -m cabrig_common.dds clean-shm --quiet
+  export CABRIG_SHM_CLEANED=1
+}

@@ -40,6 +40,7 @@ NO_GRAPH_DOMAIN = "unmarked_test_mark_it_graph"
 def pytest_sessionstart(session):
     """Remove shared-memory segments that killed runs left (only those no live process holds)."""
     print(clean_shm(), file=sys.stderr)
+    os.environ["CABRIG_SHM_CLEANED"] = "1"  # rig.sh runs of the tests skip it (scripts/env.sh)
 
 
 @pytest.hookimpl(tryfirst=True)  # before `-m` deselects by marker

@@ -277,3 +277,25 @@ def test_sigkilled_node_segments_are_cleaned_live_ones_stay(nodes):
     dds.clean_shm()
     assert not any(f.exists() or Path(str(f)[:-3]).exists() for f in left)
     assert all(f.exists() for f in kept) and survivor.poll() is None
+
+
+@pytest.mark.skipif(not SHM.is_dir(), reason="no /dev/shm")
+def test_rig_sh_cleans_at_start_once_per_command(tmp_path):
+    """rig.sh cleans before it even checks its options; a nested run (CABRIG_SHM_CLEANED
+    inherited from run.sh, a study or this test session) leaves it to the outer command."""
+    rig = Path(__file__).resolve().parents[2] / "scripts" / "rig.sh"
+    bad = ["--scenario", "nope", "--controller", "passive", "--bag", str(tmp_path / "b")]
+    env = dict(os.environ, CABRIG_VENV=sys.prefix)
+    files = _fake_segment(_free_port_name())
+    try:
+        env["CABRIG_SHM_CLEANED"] = "1"
+        subprocess.run([str(rig), *bad], env=env, capture_output=True, timeout=120)
+        assert all(f.exists() for f in files)
+        del env["CABRIG_SHM_CLEANED"]
+        done = subprocess.run([str(rig), *bad], env=env, capture_output=True, text=True,
+                              timeout=120)
+        assert done.returncode == 2 and "scenario" in done.stderr, done.stderr
+        assert not any(f.exists() for f in files), done.stderr
+    finally:
+        for f in files:
+            f.unlink(missing_ok=True)

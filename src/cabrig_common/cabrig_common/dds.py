@@ -22,7 +22,8 @@ them too) and so do the tests. The rules:
 
 **Shared memory.** A process killed with SIGKILL leaves its Fast DDS segments in /dev/shm.
 `clean_shm()` runs Fast DDS's own tool (`fastdds shm clean`), which removes only segments and
-ports whose lock file no live process holds; scripts/rig.sh and the test session call it at start.
+ports whose lock file no live process holds; ./run.sh, scripts/rig.sh and the test session call it
+at start, once per top-level command (`CABRIG_SHM_CLEANED`, scripts/env.sh).
 """
 
 import os
