@@ -54,18 +54,15 @@ def pytest_collection_modifyitems(items):
 def _node_executables() -> frozenset[str]:
     """Console scripts of the cabrig packages that start a ROS node (made by node_runner.main_for
     or a package's own `_main_for` around node_runner.run)."""
+    packages = {p.name for p in (REPO / "src").iterdir() if (p / "package.xml").exists()}
     names = set()
     for e in entry_points(group="console_scripts"):
-        if e.module.split(".")[0] in _CABRIG_PACKAGES:
+        if e.module.split(".")[0] in packages:
             main = e.load()
             if "main_for" in getattr(main, "__qualname__", "") or \
                     getattr(main, "__module__", "") == "cabrig_common.node_runner":
                 names.add(e.name)
     return frozenset(names)
-
-
-_CABRIG_PACKAGES = {"cabrig_common", "cab_plant", "road_rig", "cab_controller", "comfort_eval",
-                    "cabrig_study"}
 
 
 def _not_marked(what: str):
