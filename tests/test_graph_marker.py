@@ -44,7 +44,11 @@ def test_marked_by_its_fixture(nodes):
 
 @pytest.mark.graph  # its inner session starts a node
 def test_guard_fails_unmarked_tests_that_start_nodes(pytester):
-    pytester.makeconftest((TESTS / "conftest.py").read_text())
+    real = (TESTS / "conftest.py").read_text()
+    anchor = "REPO = Path(__file__).resolve().parents[1]"
+    assert anchor in real
+    # the copy lives in a temporary directory: its REPO must still be this checkout
+    pytester.makeconftest(real.replace(anchor, f"REPO = Path({str(TESTS.parent)!r})"))
     pytester.syspathinsert(TESTS)  # rosutil
     pytester.makeini("[pytest]\nmarkers =\n    graph: starts nodes\n")
     pytester.makepyfile(test_inner=INNER)
