@@ -3,9 +3,10 @@
 1. One TruckModel, 20 s of a rough road, for each hardware kind: step() alone; step() +
    sensors() every step as plant_node calls them; run() (open loop, every sensor channel at
    every step; its outputs are computed on all cores).
-2. TruckBatch of 256 variants (cab damping swept, so every variant has its own matrices), 20 s:
-   total simulated time of all variants / wall time (blocks of variants on all cores;
-   NUMBA_NUM_THREADS=1 for the one-core figure).
+2. TruckBatch of 256 variants, 20 s: with the cab damping swept (every variant has its own
+   matrices) and with one plant for all (the variants differ in their commands, as in a sweep
+   of controller gains): total simulated time of all variants / wall time (blocks of variants
+   on all cores; NUMBA_NUM_THREADS=1 for the one-core figure).
 The compiled kernels are loaded first (from numba's cache: once per process; that time is
 printed on its own). Wall and CPU time are both printed: on a shared, loaded machine the CPU
 figure is the fairer one for serial work. Single model: CPU of the thread that runs it
@@ -78,32 +79,37 @@ def bench_batch(duration: float, variants: int) -> None:
     n = int(round(duration / DT))
     u = road(n)
     vehicle = load_vehicle()
-    t0 = time.perf_counter()
-    batch = TruckBatch.variants(vehicle, {"cab.c_f": np.linspace(1500.0, 8000.0, variants)},
-                                hardware_front="passive")
-    build = time.perf_counter() - t0
-    cmd = np.zeros((variants, 4))
+    rng = np.random.default_rng(0)
+    setups = {
+        "own matrices (cab.c_f swept)": (
+            lambda: TruckBatch.variants(vehicle, {"cab.c_f": np.linspace(1500.0, 8000.0,
+                                                                         variants)},
+                                        hardware_front="passive"), np.zeros((variants, 4))),
+        "one plant (commands differ)": (
+            lambda: TruckBatch([vehicle] * variants, hardware_front="active_ideal"),
+            rng.normal(0.0, 300.0, (variants, 4))),
+    }
+    for label, (make, cmd) in setups.items():
+        t0 = time.perf_counter()
+        batch = make()
+        build = time.perf_counter() - t0
 
-    def run():
-        for k in range(n):
-            batch.step(cmd, u[k], u[k + 1])
+        def run(batch=batch, cmd=cmd, outputs=False):
+            for k in range(n):
+                batch.step(cmd, u[k], u[k + 1])
+                if outputs:
+                    batch.outputs()
 
-    wall, cpu = timed(run)
-    total = variants * duration
-    print(f"batch of {variants} variants, {duration:g} s each (set-up {build:.1f} s, "
-          f"{numba.get_num_threads()} kernel threads):")
-    print(f"  step only          {total / wall:7.0f}x real time in total (wall)"
-          f" {total / cpu:7.0f}x (cpu)")
-    batch.reset()
-
-    def run_out():
-        for k in range(n):
-            batch.step(cmd, u[k], u[k + 1])
-            batch.outputs()
-
-    wall, cpu = timed(run_out)
-    print(f"  step + outputs     {total / wall:7.0f}x real time in total (wall)"
-          f" {total / cpu:7.0f}x (cpu)")
+        wall, cpu = timed(run)
+        total = variants * duration
+        print(f"batch of {variants} variants, {label}, {duration:g} s each (set-up {build:.1f} "
+              f"s, {numba.get_num_threads()} kernel threads):")
+        print(f"  step only          {total / wall:7.0f}x real time in total (wall)"
+              f" {total / cpu:7.0f}x (cpu)")
+        batch.reset()
+        wall, cpu = timed(lambda batch=batch, cmd=cmd: run(batch, cmd, True))
+        print(f"  step + outputs     {total / wall:7.0f}x real time in total (wall)"
+              f" {total / cpu:7.0f}x (cpu)")
 
 
 def main() -> None:

@@ -1,11 +1,12 @@
 """How much the headline comfort changes move with the least certain model parameters.
 
-For each variant of the vehicle description or road (h_cg, the cab's bushings and links, the
-cab stabiliser, the frame modes, the road level), the change of av against passive on the same
-road and seed (mean and 95 % t-interval over the seeds) of the best subcase of the thesis's
-active skyhook, semi-active skyhook and LQR, on the thesis's ideal hardware, on the less and
-badly maintained roads. Offline (comfort_eval.study.offline), on both cores; prints the
-markdown table of docs/study.md. Usage: python bench/sensitivity.py [--seeds N] [--jobs N]
+For each variant of the vehicle description or road (the frame's pitch centre, h_cg, the cab's
+bushings and links, the cab stabiliser, the frame modes, the road level), the change of av
+against passive on the same road and seed (mean and 95 % t-interval over the seeds) of the best
+subcase of the thesis's active skyhook, semi-active skyhook and LQR, on the thesis's ideal
+hardware, on the less and badly maintained roads. Offline (comfort_eval.study.offline), on both
+cores; prints the markdown table of docs/study.md.
+Usage: python bench/sensitivity.py [--seeds N] [--jobs N]
 """
 
 import argparse
@@ -30,7 +31,10 @@ def variants(v: dict) -> dict:
     scale = {k: v[k] for k in BUSHINGS}
     return {
         "baseline": ({}, 1.0),
-        "h_cg 1.67 m (driving value)": ({"chassis.h_cg": 1.67, "chassis.h_s": 0.75}, 1.0),
+        "pitch centre at the sprung CoG (1.16 m)": ({"chassis.h_pitch": v["chassis.h_cg"]},
+                                                    1.0),
+        "pitch centre 0.85 m": ({"chassis.h_pitch": 0.85}, 1.0),
+        "h_cg 1.67 m (the driving case's)": ({"chassis.h_cg": 1.67, "chassis.h_s": 0.75}, 1.0),
         "h_cg 0.96 m": ({"chassis.h_cg": 0.96, "chassis.h_s": 0.04}, 1.0),
         "bushings and links x 0.5": ({k: 0.5 * x for k, x in scale.items()}, 1.0),
         "bushings and links x 2": ({k: 2.0 * x for k, x in scale.items()}, 1.0),

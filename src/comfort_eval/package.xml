@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>cabrig_common</exec_depend>
   <exec_depend>cab_controller</exec_depend>
+  <exec_depend>cab_plant</exec_depend>
   <exec_depend>road_rig</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>

@@ -52,8 +52,8 @@ def test_locked_cab_reads_the_frames_rigid_body_accelerations():
     """Very stiff mounts and a rigid frame: at each cab IMU, the frame's acceleration at that
     point, a_x = (Z - h_p) theta_dd - Y r_dot, a_y = v_y_dot + v r + X r_dot - (Z - h_ra) phi_dd,
     a_z = z_dd + Y phi_dd - X theta_dd (X from the sprung CoG, Z above ground: the lever arms of
-    the cab's geometry; h_p the pitch centre), tilted like the frame. This is the case the old model got wrong
-    (a_x = -0.17 theta_dd instead of +(Z - h_p) theta_dd)."""
+    the cab's geometry; h_p the pitch centre), tilted like the frame. This is the case the old
+    model got wrong (a_x = -0.17 theta_dd instead of +(Z - h_p) theta_dd)."""
     v = load_vehicle()
     stiff = {"cab.k_f": 5e8, "cab.k_r": 5e8, "cab.k_x_front": 5e8, "cab.k_y_front": 5e8,
              "cab.k_y_rear": 5e8, "cab.k_arb": 5e9, "frame.f_bend": 300.0,

@@ -26,9 +26,9 @@ from .tracks import FourPost, RoadTracks, envelope
 
 KMH = 1.0 / 3.6
 GRID_DX = 0.02  # m, spacing of the track grid (Nyquist 25 cycles/m, far above the ISO band)
-ROAD_MAPPING = {"less": "B", "badly": "C"}
+ROAD_MAPPING = {"less": "A", "badly": "C"}
 """The ISO 8608 class each of the thesis's less and badly maintained roads lies in."""
-ROAD_LEVEL = {"less": 6.34e-5, "badly": 1.47e-4}
+ROAD_LEVEL = {"less": 3.19e-5, "badly": 1.49e-4}
 """m^3, Gd(n0) of the thesis's roads, fitted to its active skyhook forces (docs/road_rig.md)."""
 RANDOM_ROADS = {**{f"iso_{c}": c for c in iso8608.CLASSES}, **ROAD_MAPPING}
 OBSTACLE_BASES = ("flat", *RANDOM_ROADS)
