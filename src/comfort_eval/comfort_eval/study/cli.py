@@ -142,10 +142,13 @@ def main(argv=None) -> int:
            if walls and run_s > 0 else "; report from the recorded bags."),
         "",
         "The thesis simulated a full Adams/Car truck with FTire tyres, a flexible frame, cab "
-        "bushings and lateral dampers; cabrig's truck is a smaller multi-body model (see "
-        "docs/cab_plant.md) and its roads are ISO 8608 profiles: "
+        "bushings and lateral dampers; cabrig's truck is a smaller multi-body model with "
+        "those load paths (rigid cab on bushings, links, lateral dampers and stabiliser, the "
+        "frame's first bending and torsion modes; docs/cab_plant.md) and its roads are ISO "
+        "8608 profiles: "
         + ", ".join(f"{road} = class {cls}" for road, cls in ROAD_MAPPING.items())
-        + " (docs/road_rig.md). Absolute numbers are therefore not expected to match; the "
+        + " levels fitted to the thesis's actuator forces (docs/road_rig.md). Absolute "
+        "numbers are therefore not expected to match; the "
         "findings below check the trends, each decided from the measured numbers: on the 95 % "
         "confidence intervals over the seeds (reproduced when the whole interval meets the "
         "criterion, not reproduced when it wholly fails it, inconclusive when it straddles it "

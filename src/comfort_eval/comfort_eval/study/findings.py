@@ -4,7 +4,7 @@ Every check reads the evaluated results (comfort_eval run records with the study
 returns a `Finding`: reproduced / not reproduced / inconclusive / not checked (the study lacks
 the runs), with the numbers it decided on and the criterion it used. Nothing is decided without
 numbers. Tolerances are stated in each criterion: the thesis's truck (Adams/Car, FTire, flexible
-frame, cab bushings and lateral dampers) is not this rig's model, so the check is of the trend.
+frame and cab) is not this rig's model, so the check is of the trend.
 
 The comfort findings (random roads, several seeds) are decided on 95 % confidence intervals
 (`comfort_eval.stats`), never on one realisation: each part of a criterion is met when the
@@ -101,7 +101,8 @@ def _status(decision) -> str:
 
 def road_context(results, road) -> str:
     """What limits the controllers on a road, from the numbers: end-stop contact and actuator
-    saturation (F_max against the vehicle's hardware.active.f_max), worst over the seeds."""
+    saturation (F_max of runs on the force-limited `active` hardware against the vehicle's
+    hardware.active.f_max; the ideal actuators have no limit), worst over the seeds."""
     recs: dict[str, list] = {}
     for r in results:
         if r["scenario"] == road:
@@ -120,7 +121,8 @@ def road_context(results, road) -> str:
                         if worst else ""))
     limit = load_vehicle().get("hardware.active.f_max")
     saturated = [p for p in active if limit and any(
-        ((r.get("damper") or {}).get("max_force_n") or 0.0) >= 0.99 * limit for r in recs[p])]
+        r.get("hardware") == "active"
+        and ((r.get("damper") or {}).get("max_force_n") or 0.0) >= 0.99 * limit for r in recs[p])]
     if saturated:
         parts.append(f"the actuators saturate at their {limit / 1e3:.1f} kN limit "
                      f"({', '.join(saturated)})")
@@ -155,12 +157,15 @@ def active_gain(results) -> Finding:
         elif verdict is None:
             f.why = UNDECIDED
         elif max(means) > ACTIVE_BAND[1]:
-            f.why = ("Larger gains than the thesis where the band is exceeded. In this rig's cab "
-                     "model (heave, roll and pitch on the four corner suspensions) every B-pillar "
-                     "acceleration passes through the corners the actuators control; the "
-                     "thesis's Adams truck also let vibration in through cab bushings, lateral "
-                     "dampers and a flexible frame that vertical actuators cannot cancel, which "
-                     "plausibly capped its gains near 30 %.")
+            f.why = ("Larger gains than the thesis where the band is exceeded. In this rig's "
+                     "truck the vertical actuators reach most of the B-pillar's vibration; what "
+                     "they cannot reach (the frame's pitch driving the cab fore-aft through the "
+                     "front bushings, the frame's bending and torsion, the lateral links) caps "
+                     "the gain near 55 % on the less maintained road, and the gain saturates "
+                     "with c_sky as in the thesis. The thesis's Adams truck (flexible cab "
+                     "structure, more bushings) let more vibration past the actuators, which "
+                     "capped its gains near 30 %; docs/study.md shows how the pitch centre and "
+                     "the bushing stiffness move this number.")
         else:
             f.why = ("Smaller gains than the thesis (or a loss): skyhook keeps the cab still in "
                      "space, so the suspension stroke grows with the road's amplitude; where the "
@@ -215,7 +220,8 @@ def semi_smaller(results) -> Finding:
                  "command when it dissipates, else 0, no force limit), which in a nearly linear "
                  "plant loses about the same share of the active gain on any road; what made the "
                  "thesis's gain shrink on the rough road (its damper model, no-jerk shaping at "
-                 "larger velocities, bushings) is not in this model. Where a semi-active law is "
+                 "larger velocities, a flexible cab) is not in this model. Where a semi-active law "
+                 "is "
                  "far below active control on both roads, its gains are too small for this cab "
                  "(see the modal gains below). "
                  + " ".join(road_context(results, r) for r in ROADS))
@@ -395,7 +401,9 @@ def handling_roll(results) -> Finding:
                  "the small global roll left is mostly the chassis roll passed on through the "
                  "mounts, which follows the steering sooner than the passive cab's own "
                  "under-damped roll mode does; the cross-correlation delay therefore shrinks. "
-                 "The thesis's cab also rolled on bushings and lateral dampers not modelled here.")
+                 "Here the passive cab's roll mode (0.7 Hz, about its mount plane) lies below "
+                 "the 1 s lane change's steering, so the passive cab's roll lags by its own "
+                 "resonance; the thesis's cab roll mode is not given.")
     else:
         f.why = ("The roll angle is not reduced for every active preset in this model: see the "
                  "numbers (a gain that is small against the cab's roll inertia, or actuator "
