@@ -222,7 +222,9 @@ def test_duplicate_first_state_is_not_a_new_run():
     h = Harness()
     h.step(0, 0.0, passive=P, a=A)
     h.mux.state(0, 0.001)
-    assert h.out == [(0, A)] and not h.reports
+    assert h.out == [(0, A)]  # refused as a duplicate (counted, reported), not a new run
+    assert [m for _, m, _ in h.reports] == ["state refused (duplicate): stamp 0 ns again"]
+    assert h.mux.inputs.refused == {"state.duplicate": 1}
 
 
 def test_parse_request():

@@ -17,6 +17,14 @@ Switches happen at a step boundary (on the next state; a request `name@T` on the
 stamped >= T s) and cross-fade: u = (1 - w) u_old + w u_new with w rising from 1/N to 1 over the
 N = crossfade_time / dt steps. A fall-back (the active controller failed, its command is gone)
 cross-fades from the last forwarded command, held. No NaN is ever forwarded.
+
+Inputs are checked with `cabrig_common.plausibility` before they count (issue 14): lockstep
+states must be the step after the last (`SequenceGate`: a new run or a late joiner only after
+`RESYNC_S` of silence), commands a step the mux has seen or the next one (at most RECENT_STEPS
+old); realtime stamps within +-stale_after of `stamp_clock`. A refused input is counted by
+reason and reported (at most once a second per input and reason), and moves nothing. Newest
+valid wins: an invalid command never displaces a valid one of the same or a newer step, and an
+older valid one never replaces a newer.
 """
 
 import math
@@ -24,11 +32,23 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from cabrig_common.names import DT_NS
+from cabrig_common.plausibility import (
+    ECHO_CHARS,
+    HORIZON_S,
+    MAX_TEXT,
+    Implausible,
+    InputStats,
+    SequenceGate,
+    check_steps,
+    check_window,
+    echo,
+)
 
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus levels
 RECENT_STEPS = 40  # lockstep: a controller "runs" if it answered one of the last 40 states (0.1 s)
 RECENT_NS = RECENT_STEPS * DT_NS
 SHAPES = ("smooth", "linear")
+RESYNC_S = 1.0  # wall s without an accepted state after which a lockstep state may start anew
 
 
 def blend_weight(fraction: float, shape: str) -> float:
@@ -41,17 +61,23 @@ def blend_weight(fraction: float, shape: str) -> float:
     return f if shape == "linear" else f * f * (3.0 - 2.0 * f)
 
 
-def parse_request(text: str) -> tuple[str, int | None]:
+def parse_request(text: str, max_s: float = HORIZON_S) -> tuple[str, int | None]:
     """A select request: `name` (switch at the next step) or `name@T` (at the first step with
-    stamp >= T seconds). Raises ValueError for a malformed one."""
+    stamp >= T seconds, 0 <= T <= max_s). Raises ValueError (with at most a bounded echo of the
+    text) for a malformed, oversized or implausible one."""
+    if len(text) > MAX_TEXT:
+        raise ValueError(f"request of {len(text)} characters (at most {MAX_TEXT})")
     name, sep, at = text.strip().partition("@")
     if not name:
-        raise ValueError(f"empty controller name in {text!r}")
+        raise ValueError(f"empty controller name in {echo(text)}")
     if not sep:
         return name, None
-    t = float(at)
-    if not math.isfinite(t) or t < 0:
-        raise ValueError(f"switch time must be finite and >= 0 s, got {at!r}")
+    try:
+        t = float(at)
+    except ValueError:
+        raise ValueError(f"switch time {echo(at)} is not a number") from None
+    if not (math.isfinite(t) and 0 <= t <= max_s):
+        raise ValueError(f"switch time must be finite, >= 0 and <= {max_s:.10g} s, got {echo(at)}")
     return name, round(t * 1e9)
 
 
@@ -80,7 +106,8 @@ class DamperMux:
     def __init__(self, controllers: Sequence[str], initial: str, fallback: str, *,
                  crossfade_time: float, shape: str, command_timeout: float, stale_after: float,
                  realtime: bool, first_command_timeout: float = 0.0, forward: Callable,
-                 announce: Callable, report: Callable, has_publisher: Callable[[str], bool]):
+                 announce: Callable, report: Callable, has_publisher: Callable[[str], bool],
+                 stamp_clock: Callable[[], int] | None = None):
         self.latest = {name: Latest() for name in controllers}
         self.controllers = tuple(controllers)
         self.active = initial
@@ -93,8 +120,13 @@ class DamperMux:
         self.realtime = realtime
         self._forward, self._announce, self._report = forward, announce, report
         self._has_publisher = has_publisher
+        # realtime: ns on the stamps' clock (the node: time.time_ns); None: `now` seconds
+        self._stamp_clock = stamp_clock
         self.stats = {"forwarded": 0, "switches": 0, "fallbacks": 0, "select_refused": 0,
-                      "invalid_commands": 0, "timeouts": 0, "skipped_steps": 0}
+                      "invalid_commands": 0, "timeouts": 0, "skipped_steps": 0,
+                      "implausible": 0}
+        self.inputs = InputStats()
+        self.gate = SequenceGate(resync_s=RESYNC_S)
         self.last_out = [0.0, 0.0, 0.0, 0.0]  # the last forwarded command, N
         self.last_stamp = -1  # its stamp
         self.fade: Fade | None = None
@@ -114,14 +146,22 @@ class DamperMux:
 
     def state(self, stamp: int, now: float) -> None:
         """The plant published its state stamped `stamp` (ns): a step boundary."""
+        self.inputs.got("state")
+        try:
+            if self.realtime:
+                self._check_window(stamp, now)
+                expected = True
+            else:
+                expected = self.gate.check(stamp, now)
+        except Implausible as exc:
+            return self.refuse_input("state", exc)
         if self.realtime and now - self.last_state_wall > self.stale_after:
             self.active_since = now  # the stream (re)starts: the watchdog counts from here
         self.last_state_wall = now
         if not self.realtime:
-            if stamp <= self.last_state_stamp:
-                if stamp != 0 or self.last_state_stamp == 0:
-                    return  # a repeated or old state: nothing to do
-                self._report(WARN, "state stream restarted at t = 0: new run")
+            if not expected and self.last_state_stamp >= 0:
+                self._report(WARN, f"state stream restarted at t = {stamp * 1e-9:.4f} s after "
+                                   f"{RESYNC_S:g} s without a state: new run")
                 self.last_stamp, self.pending, self.fade = -1, None, None
             if self.pending is not None:  # the plant went on without our command (fail-safe)
                 self.stats["skipped_steps"] += 1
@@ -134,12 +174,48 @@ class DamperMux:
             self.pending, self.pending_wall, self._pending_reported = stamp, now, False
             self._try_emit()
 
-    def command(self, name: str, stamp: int, effort, problem: str, now: float) -> None:
-        """Controller `name` sent `effort` (None when invalid, `problem` says why) for `stamp`."""
+    def _check_window(self, stamp: int, now: float) -> None:
+        clock = self._stamp_clock() if self._stamp_clock else round(now * 1e9)
+        check_window(stamp, clock, self.stale_after, self.stale_after)
+
+    def admit(self, name: str, stamp: int, now: float) -> bool:
+        """Is a command of controller `name` stamped `stamp` plausible now? (Counted; cheap:
+        the node asks before it decodes the message.)"""
+        self.inputs.got(name)
+        try:
+            if self.realtime:
+                self._check_window(stamp, now)
+            else:  # a step it has seen (at most RECENT_STEPS old) or the next one
+                k = self.last_state_stamp // DT_NS
+                check_steps(stamp, max(0, k - RECENT_STEPS), max(k, 0) + 1)
+        except Implausible as exc:
+            self.refuse_input(name, exc)
+            return False
+        return True
+
+    def refuse_input(self, name: str, exc: Implausible) -> None:
+        """Count a refused input; report it unless the same was reported within a second."""
+        self.stats["implausible"] += 1
+        if self.inputs.refuse(name, exc.reason):
+            self._report(WARN, f"{name} refused ({exc.reason}): {exc}",
+                         implausible=self.stats["implausible"])
+
+    def command(self, name: str, stamp: int, effort, problem: str, now: float,
+                admitted: bool = False) -> None:
+        """Controller `name` sent `effort` (None when invalid, `problem` says why) for `stamp`
+        (`admitted`: `admit()` has passed it already)."""
+        if not admitted and not self.admit(name, stamp, now):
+            return
         rec = self.latest[name]
-        rec.stamp, rec.effort = stamp, effort
         if effort is None:
             self.stats["invalid_commands"] += 1
+            if rec.effort is not None and rec.stamp >= stamp:  # newest valid wins
+                if self.inputs.refuse(name, "invalid"):
+                    self._report(WARN, f"controller {name} sent an invalid command ({problem}) "
+                                 f"after a valid one for t = {rec.stamp * 1e-9:.4f} s: kept",
+                                 invalid_commands=self.stats["invalid_commands"])
+                return
+            rec.stamp, rec.effort = stamp, effort
             new = problem != rec.problem
             rec.problem = problem
             if self.fade is not None and self.fade.source == name:
@@ -148,10 +224,13 @@ class DamperMux:
                 self._fault(f"sent an invalid command ({problem})", now)
                 if not self.realtime:
                     self._try_emit()
-            elif new:
+            elif new and self.inputs.refuse(name, "invalid"):
                 self._report(WARN, f"controller {name} sent an invalid command ({problem})",
                              invalid_commands=self.stats["invalid_commands"])
             return
+        if rec.effort is not None and stamp < rec.stamp:
+            return  # older than the newest valid one: not newer information
+        rec.stamp, rec.effort = stamp, effort
         rec.problem, rec.wall = "", now
         if name == self.active:
             self._stale_reported = False
@@ -164,8 +243,12 @@ class DamperMux:
 
     def select(self, text: str, now: float) -> None:
         """A request on the select topic: validate it, then switch at the next step boundary."""
+        self.inputs.got("select")
+        max_s = HORIZON_S
+        if self.realtime:
+            max_s += (self._stamp_clock() if self._stamp_clock else now * 1e9) * 1e-9
         try:
-            name, at = parse_request(text)
+            name, at = parse_request(text, max_s)
         except ValueError as exc:
             return self._refuse(text, f"malformed request: {exc}")
         if name not in self.latest:
@@ -249,8 +332,8 @@ class DamperMux:
 
     def _refuse(self, name: str, why: str) -> None:
         self.stats["select_refused"] += 1
-        self._report(WARN, f"select {name!r} refused: {why}; {self.active} stays active",
-                     refused=name, select_refused=self.stats["select_refused"])
+        self._report(WARN, f"select {echo(name)} refused: {why}; {self.active} stays active",
+                     refused=name[:ECHO_CHARS], select_refused=self.stats["select_refused"])
 
     def _apply(self, now: float) -> None:
         name, at = self.request

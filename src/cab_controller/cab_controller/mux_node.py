@@ -1,16 +1,18 @@
 """damper_mux: forwards the active controller's command to the dampers; live switching.
 
 A thin ROS adapter around `cab_controller.mux.DamperMux` (topics, parameters, wall-clock
-watchdog, diagnostics). Keeps the per-message work small: the state is read raw (only its
-stamp), a well-formed command is checked without building arrays.
+watchdog, diagnostics). Keeps the per-message work small: states and commands are taken raw;
+a command's stamp is read from its bytes and judged (`DamperMux.admit`) before the message is
+decoded, so a flood of implausible ones costs a few microseconds each and cannot push the
+valid commands out of the subscription's history (flood resistance, issue 14).
 """
 
-import math
 import re
 import struct
 import time
 
 from rclpy.clock import Clock, ClockType
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -18,7 +20,8 @@ from cabrig_common import names, qos
 from cabrig_common.diagnostics import ERROR, OK, WARN, Diagnostics
 from cabrig_common.msgs import InvalidMessage, read_joint_state
 from cabrig_common.node_runner import CabrigNode, main_for
-from cabrig_common.params import ConfigError, Param, ParamSet, non_negative, one_of, positive
+from cabrig_common.params import ConfigError, Param, ParamSet, in_range, one_of
+from cabrig_common.plausibility import Implausible, check_stamp, check_values
 
 from . import mux as core
 from .mux import SHAPES, DamperMux
@@ -56,20 +59,25 @@ def check_controllers(v) -> str | None:
 
 
 def raw_stamp_ns(data: bytes) -> int:
-    """header.stamp (ns) of a CDR-serialised message that starts with a std_msgs/Header."""
+    """header.stamp (ns) of a CDR-serialised message that starts with a std_msgs/Header;
+    raises Implausible for a message too short to hold one or a stamp that is no time."""
+    if len(data) < 12:
+        raise Implausible("malformed", f"{len(data)} bytes, too short for a header")
     sec, nanosec = (_STAMP_LE if data[1] & 1 else _STAMP_BE).unpack_from(data, 4)
-    return sec * 1_000_000_000 + nanosec
+    return check_stamp(sec, nanosec)
 
 
 def read_effort(msg: JointState):
-    """(effort ordered fl fr rl rr, '') or (None, why it is invalid)."""
+    """(effort ordered fl fr rl rr, '') or (None, why it is invalid: names, lengths, values
+    not finite or beyond plausibility.LIMITS['force'])."""
     eff = msg.effort
-    if msg.name == _CORNERS and len(eff) == 4 and all(map(math.isfinite, eff)):
-        return eff, ""  # the usual case, no copies
     try:
-        return read_joint_state(msg, names.CORNERS, ("effort",))["effort"].tolist(), ""
-    except InvalidMessage as exc:
+        if msg.name != _CORNERS or len(eff) != 4:
+            eff = read_joint_state(msg, names.CORNERS, ("effort",))["effort"].tolist()
+        check_values("force", eff, "effort")
+    except (InvalidMessage, Implausible) as exc:
         return None, str(exc)
+    return eff, ""  # the usual case, no copies
 
 
 class MuxNode(CabrigNode):
@@ -87,20 +95,21 @@ class MuxNode(CabrigNode):
                   "controller's publisher before offering /cab/damper/command (the "
                   "plant starts when it sees it); also how long after becoming active a "
                   "controller that has never answered may take for its first command",
-                  non_negative, read_only=True),
+                  in_range(0.0, 600.0), read_only=True),
         ]).values
         controllers = fixed["controllers"]
         self.params = ParamSet(self, [
             Param("fallback", "passive", "controller used when the active one fails",
                   one_of(controllers)),
             Param("crossfade_time", 0.05, "s, duration of the blend after a switch (0: none)",
-                  non_negative),
+                  in_range(0.0, 10.0)),
             Param("crossfade_shape", "smooth", "blend weight over the fade: smooth "
                   "(3f^2 - 2f^3) or linear", one_of(SHAPES)),
             Param("command_timeout", 0.1, "lockstep: wall s to wait for the active controller's "
-                  "command after a state before falling back", positive),
+                  "command after a state before falling back", in_range(1e-3, 60.0)),
             Param("stale_after", 0.01, "realtime: wall s after which the active controller's "
-                  "newest command is stale (fall back)", positive),
+                  "newest command is stale (fall back); also the window around the wall clock "
+                  "a state's or command's stamp must lie in", in_range(1e-3, 1.0)),
         ], on_change=self._changed).values
         initial = fixed["initial"] or controllers[0]
         if initial not in controllers:
@@ -119,13 +128,16 @@ class MuxNode(CabrigNode):
             shape=p["crossfade_shape"], command_timeout=p["command_timeout"],
             stale_after=p["stale_after"], realtime=self.realtime,
             first_command_timeout=fixed["startup_wait"], forward=self._forward,
-            announce=self._announce, report=self._report, has_publisher=self._has_publisher)
+            announce=self._announce, report=self._report, has_publisher=self._has_publisher,
+            stamp_clock=time.time_ns)
         for name in controllers:
             self.create_subscription(JointState, names.controller_command_topic(name),
-                                     lambda msg, n=name: self._on_command(n, msg), qos.STREAM)
+                                     lambda data, n=name: self._on_command(n, data), qos.STREAM,
+                                     raw=True)
         self.create_subscription(JointState, names.STATE, self._on_state, qos.STREAM, raw=True)
         self.create_subscription(String, names.CONTROLLER_SELECT, self._on_select, qos.EVENTS)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0, self._input_rates, clock=self._steady)
         self._timer = None
         self._make_timer()
         self._startup_deadline = time.monotonic() + fixed["startup_wait"]
@@ -135,13 +147,32 @@ class MuxNode(CabrigNode):
 
     # ---- ROS callbacks (the hot path: state and commands) ------------------------------
     def _on_state(self, data: bytes) -> None:
-        self.mux.state(raw_stamp_ns(data), time.monotonic())
+        now = time.monotonic()
+        try:
+            stamp = raw_stamp_ns(data)
+        except Implausible as exc:
+            self.mux.inputs.got("state")
+            return self.mux.refuse_input("state", exc)
+        self.mux.state(stamp, now)
 
-    def _on_command(self, name: str, msg: JointState) -> None:
-        stamp = msg.header.stamp
+    def _on_command(self, name: str, data: bytes) -> None:
+        now = time.monotonic()
+        try:
+            stamp = raw_stamp_ns(data)
+        except Implausible as exc:
+            self.mux.inputs.got(name)
+            return self.mux.refuse_input(name, exc)
+        if not self.mux.admit(name, stamp, now):
+            return
+        try:
+            msg = deserialize_message(data, JointState)
+        except Exception as exc:  # bytes that are not a JointState
+            return self.mux.refuse_input(name, Implausible("malformed", str(exc)[:100]))
         effort, problem = read_effort(msg)
-        self.mux.command(name, stamp.sec * 1_000_000_000 + stamp.nanosec, effort, problem,
-                         time.monotonic())
+        self.mux.command(name, stamp, effort, problem, now, admitted=True)
+
+    def _input_rates(self) -> None:
+        self.diag.values.update(self.mux.inputs.values())
 
     def _on_select(self, msg: String) -> None:
         self.mux.select(msg.data, time.monotonic())
