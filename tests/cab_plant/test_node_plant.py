@@ -274,10 +274,13 @@ def test_recorder_back_pressure(nodes, peer):
     p.start_road()
     assert wait_for(lambda: len(p.states) == 10, 30)  # steps 0..9: at most 10 ahead of "none"
     assert not wait_for(lambda: len(p.states) > 10, 1.0)
-    progress.publish(Clock(clock=from_ns(50 * DT_NS)))  # the recorder has stored step 50
-    assert wait_for(lambda: len(p.states) == 61, 10)
-    assert not wait_for(lambda: len(p.states) > 61, 1.0)
-    progress.publish(Clock(clock=from_ns(80 * DT_NS)))  # past the end (step 80): finish
+    # progress names published steps only (a later one is refused, see tests/reliability)
+    for stored in (9, 19, 29, 39, 49, 59, 69):  # the recorder has stored step `stored`
+        progress.publish(Clock(clock=from_ns(stored * DT_NS)))
+        n = min(stored + 10, 80) + 1  # steps 0 ... stored + max_lead
+        assert wait_for(lambda n=n: len(p.states) == n, 10), (stored, len(p.states))
+        assert stored == 69 or not wait_for(lambda n=n: len(p.states) > n, 0.3)
+    progress.publish(Clock(clock=from_ns(80 * DT_NS)))  # the last step (80) stored: finish
     assert proc.wait(30) == 0, nodes.output(proc)
     assert [s[0] for s in p.states] == [k * DT_NS for k in range(81)]
 

@@ -27,6 +27,7 @@ from cabrig_common import names, qos
 from cabrig_common.msgs import to_ns
 from cabrig_common.node_runner import CabrigNode, main_for
 from cabrig_common.params import ConfigError, ParamSet
+from cabrig_common.plausibility import MAX_LOOKAHEAD_STEPS, Implausible, check_steps, check_window
 from cabrig_common.vehicle import declare_vehicle
 
 DT_NS = names.DT_NS
@@ -69,9 +70,10 @@ class PlantNode(CabrigNode):
         cov = imu_covariance(p["sensor_noise"])
         self.out = PlantPublisher(self, self.lockstep, cov)
 
-        self._cmd_reader = JointReader(names.CORNERS, ("effort",))
-        self._posts_reader = JointReader(names.POST_NAMES, ("position", "velocity"))
-        self._steer_reader = JointReader(names.STEERING_NAMES, ("position",))
+        self._cmd_reader = JointReader(names.CORNERS, ("effort",), ("force",))
+        self._posts_reader = JointReader(names.POST_NAMES, ("position", "velocity"),
+                                         ("position", "velocity"))
+        self._steer_reader = JointReader(names.STEERING_NAMES, ("position",), ("steering",))
         # raw: the CDR bytes, decoded by plant_node_cdr (cheaper than rclpy's message objects)
         self._parse = {t: JointStateParser()
                        for t in (names.DAMPER_COMMAND, names.ROAD_POSTS, names.STEERING)}
@@ -158,6 +160,7 @@ class PlantNode(CabrigNode):
     def _reject(self, reason: str, text: str) -> None:
         self.diag.count("rejected_commands")
         self.diag.count(f"rejected_commands.{reason}")
+        self.diag.set("last_rejected_command", f"{reason}: {text[:120]}")
         self.get_logger().warning(f"command rejected ({reason}): {text}", throttle_duration_sec=1.0)
 
     def _invalid_command(self, reason: str, text: str) -> None:
@@ -191,6 +194,12 @@ class PlantNode(CabrigNode):
                 self._invalid_command("malformed", str(exc))
             return
         if not self.lockstep:
+            stale = self.params.values["stale_after"]
+            try:  # the stale check below trusts the stamp: it must be near our clock
+                check_window(msg.stamp_ns, time.time_ns(), stale, stale)
+            except Implausible as exc:
+                self._reject(exc.reason, str(exc))
+                return
             self._take_command(msg)
             return
         stamp = msg.stamp_ns
@@ -207,6 +216,7 @@ class PlantNode(CabrigNode):
 
     def _road_rejected(self, topic: str, reason: str, text: str) -> None:
         self.diag.count(f"rejected_road.{reason}")
+        self.diag.set("last_rejected_road", f"{topic} {reason}: {text[:120]}")
         self.get_logger().warning(f"{topic} sample rejected ({reason}): {text}",
                                   throttle_duration_sec=1.0)
 
@@ -218,14 +228,16 @@ class PlantNode(CabrigNode):
             return None
 
     def _road_step(self, topic: str, msg: JointStateData) -> int | None:
-        """Lockstep: the step index of a road sample, or None (counted) when unusable."""
-        stamp = msg.stamp_ns
-        k = RoadBuffer.step_of(stamp)
-        if k is None:
-            self._road_rejected(topic, "off_grid", f"stamp {stamp} ns is not k * {DT_NS} ns")
-        elif k < self.k + (self._phase != STARTING):
-            self._road_rejected(topic, "late", f"sample for step {k} came at step {self.k}")
-            k = None
+        """Lockstep: the step index of a road sample, or None (counted) when unusable: off the
+        grid, late, further ahead than MAX_LOOKAHEAD_STEPS, or a repeat (the first one holds)."""
+        lo = self.k + (self._phase != STARTING)
+        try:
+            k = check_steps(msg.stamp_ns, lo, self.k + MAX_LOOKAHEAD_STEPS)
+            if self._road.has_sample(topic == names.ROAD_POSTS, k):
+                raise Implausible("duplicate", f"a second sample for step {k}")
+        except Implausible as exc:
+            self._road_rejected(topic, exc.reason, f"{exc} (plant at step {self.k})")
+            return None
         return k
 
     def _on_posts(self, raw: bytes) -> None:
@@ -266,7 +278,14 @@ class PlantNode(CabrigNode):
                 self._try_step()
 
     def _on_progress(self, msg) -> None:
-        self._recorder_k = max(self._recorder_k, to_ns(msg.clock) // DT_NS)
+        try:  # the recorder cannot have stored a step not yet published
+            k = check_steps(to_ns(msg.clock), 0, self.k)
+        except Implausible as exc:
+            self.diag.count(f"rejected_progress.{exc.reason}")
+            self.get_logger().warning(f"recorder progress rejected: {exc}",
+                                      throttle_duration_sec=1.0)
+            return
+        self._recorder_k = max(self._recorder_k, k)
         if self._blocked_since is not None and self._recorder_ok():
             self._blocked_since = None
             self._publish()

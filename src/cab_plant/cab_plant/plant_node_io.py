@@ -5,12 +5,14 @@ a step writes only stamps and values into them.
 """
 
 import math
+import sys
 
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
 from cab_plant.plant_node_cdr import ClockCdr, ImuCdr, JointStateCdr, stamp_bytes
 from cabrig_common import names, qos
+from cabrig_common.plausibility import LIMITS
 
 # model IMU key -> (topic, frame_id). Each frame is fixed to its body (cab or chassis) at the
 # sensor's mounting point, axes parallel to the body's REP-103 axes (x forward, y left, z up).
@@ -38,14 +40,17 @@ class JointReader:
     `read(msg)` returns one sequence of floats per field in `fields` (the message's own, or a
     tuple when reordered), ordered like `joint_names`,
     or raises InvalidInput with reason `unknown_names` (names missing, extra, unknown or
-    repeated), `wrong_length` (not one value per name) or `not_finite` (NaN or inf). The names
-    may come in any order; the usual case (exactly the expected order) takes the fast path.
+    repeated), `wrong_length` (not one value per name), `not_finite` (NaN or inf) or
+    `out_of_range` (beyond cabrig_common.plausibility.LIMITS of the field's `kinds` entry). The
+    names may come in any order; the usual case (exactly the expected order) takes the fast path.
     """
 
-    def __init__(self, joint_names, fields: tuple[str, ...]):
+    def __init__(self, joint_names, fields: tuple[str, ...], kinds: tuple[str, ...] | None = None):
         self.names = tuple(joint_names)
         self._sorted = sorted(self.names)
         self.fields = fields
+        big = sys.float_info.max  # no kinds: finite only
+        self._limits = tuple(LIMITS[k] for k in kinds) if kinds else (big,) * len(fields)
 
     def read(self, msg) -> tuple[tuple[float, ...], ...]:
         got = msg.name
@@ -56,7 +61,7 @@ class JointReader:
                                    f"joint names {list(got)} are not {list(self.names)}")
             order = [got.index(n) for n in self.names]
         out = []
-        for field in self.fields:
+        for field, lim in zip(self.fields, self._limits, strict=True):
             values = getattr(msg, field)
             if len(values) != len(self.names):
                 raise InvalidInput(
@@ -64,9 +69,12 @@ class JointReader:
                 )
             if order is not None:
                 values = tuple(values[i] for i in order)
-            if not all(map(math.isfinite, values)):
-                bad = [n for n, v in zip(self.names, values, strict=True) if not math.isfinite(v)]
-                raise InvalidInput("not_finite", f"{field} is not finite for {bad}")
+            if not all(-lim <= v <= lim for v in values):  # False for NaN too
+                if not all(map(math.isfinite, values)):
+                    bad = [n for n, v in zip(self.names, values, strict=True)
+                           if not math.isfinite(v)]
+                    raise InvalidInput("not_finite", f"{field} is not finite for {bad}")
+                raise InvalidInput("out_of_range", f"{field} {list(values)} beyond +-{lim:g}")
             out.append(values)
         return tuple(out)
 

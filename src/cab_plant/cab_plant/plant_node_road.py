@@ -7,7 +7,7 @@ of steps ahead of the plant. A step from t_k to t_k+1 needs both samples at k an
 import numpy as np
 
 from cab_plant.truck import RoadInput
-from cabrig_common.names import DT_NS
+from cabrig_common import plausibility
 
 
 def road_input(z, zdot, steering: float) -> RoadInput:
@@ -24,15 +24,22 @@ class RoadBuffer:
 
     @staticmethod
     def step_of(stamp_ns: int) -> int | None:
-        """The step index of a stamp, or None when it is not on the k * DT_NS grid."""
-        k, rest = divmod(stamp_ns, DT_NS)
-        return k if rest == 0 and k >= 0 else None
+        """The step index of a stamp, or None when it is not on the k * DT_NS grid (or beyond
+        cabrig_common.plausibility's horizon)."""
+        try:
+            return plausibility.step_of(stamp_ns)
+        except plausibility.Implausible:
+            return None
 
     def add_posts(self, k: int, z, zdot) -> None:
         self._posts[k] = (z, zdot)
 
     def add_steering(self, k: int, angle: float) -> None:
         self._steering[k] = angle
+
+    def has_sample(self, posts: bool, k: int) -> bool:
+        """Whether the posts (or the steering) sample of step k has come."""
+        return k in (self._posts if posts else self._steering)
 
     def has(self, k: int) -> bool:
         return k in self._posts and k in self._steering
