@@ -125,14 +125,14 @@ def test_live_gain_change_accepted_or_refused(nodes, ros):
         assert wait_for(lambda: len(ros.messages(topic)) > n, 30.0)
         return ros.messages(topic)[-1].effort[0]
 
-    assert answer(1) == pytest.approx(-2000.0)  # c_sky 20 kN s/m, v_upper 0.1 m/s
+    assert answer(100) == pytest.approx(-2000.0)  # c_sky 20 kN s/m, v_upper 0.1 m/s
     for bad in ({"c_sky": -5.0}, {"c_sky": math.nan}, {"preset": "skyhook_semi_c1"}):
         (result,) = set_params(ros, "skyhook_active_c20", **bad)
         assert not result.successful and result.reason, bad
-    assert answer(2) == pytest.approx(-2000.0)  # old value kept
+    assert answer(101) == pytest.approx(-2000.0)  # old value kept (steps above the probes)
     (result,) = set_params(ros, "skyhook_active_c20", c_sky=35000.0)
     assert result.successful, result.reason
-    assert answer(3) == pytest.approx(-3500.0)
+    assert answer(102) == pytest.approx(-3500.0)
 
 
 def test_invalid_states_are_skipped_and_counted(nodes, ros):

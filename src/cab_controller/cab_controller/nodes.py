@@ -15,7 +15,8 @@ from sensor_msgs.msg import JointState
 from cabrig_common import msgs, names, qos
 from cabrig_common.diagnostics import OK, WARN, Diagnostics
 from cabrig_common.node_runner import CabrigNode, run
-from cabrig_common.params import ConfigError, Param, ParamSet, one_of
+from cabrig_common.params import ConfigError, Param, ParamSet, in_range, one_of
+from cabrig_common.plausibility import ClockGate, Implausible, check_values
 from cabrig_common.vehicle import declare_vehicle
 
 from .laws import make_law
@@ -83,7 +84,10 @@ class ControllerNode(CabrigNode):
             raise ConfigError(f"preset {preset}: {exc}") from exc
         gain_names = self.law.gain_names
         plist = [Param("preset", preset, "controller preset (thesis Tables 4.1-4.5), read-only",
-                       one_of(valid), read_only=True)]
+                       one_of(valid), read_only=True),
+                 Param("stamp_window", 0.1, "s, a state stamped further ahead of this node's "
+                       "clock (sim time with use_sim_time), or behind it in sim time or once "
+                       "the stream runs on this clock, is not answered", in_range(1e-3, 10.0))]
         plist += [Param(n, float(self.law.gains[n]), GAINS[family][n].description,
                         lambda v, n=n: self.law.check_gain(n, v)) for n in gain_names]
         self.params = ParamSet(self, plist, self._on_gains)
@@ -97,7 +101,8 @@ class ControllerNode(CabrigNode):
         self.diag.status(OK, f"running {preset}")
         self._last_reason = None  # the last problem reported (each new kind is reported once)
         self._degraded = False  # the last state was rejected: status WARN until one is answered
-        self._last_stamp = -1
+        sim = bool(self.get_parameter("use_sim_time").value)
+        self._gate = ClockGate(self.params.values["stamp_window"], sim)
         topic = names.controller_command_topic(self.get_name())
         self.pub = self.create_publisher(JointState, topic, qos.STREAM)
         self.create_subscription(JointState, names.STATE, self._on_state, qos.STREAM)
@@ -110,14 +115,19 @@ class ControllerNode(CabrigNode):
             self.diag.set(name, value)
 
     def _on_gains(self, changes: dict) -> None:
+        if "stamp_window" in changes:
+            self._gate.window_s = changes.pop("stamp_window")
+        if not changes:
+            return
         self._apply(changes)
         self.get_logger().info(f"gains now {self.law.gains}")
 
-    def _reject(self, key: str, reason: str) -> None:
+    def _reject(self, key: str, reason: str, kind: str | None = None) -> None:
         self.diag.count(key)
         self._degraded = True
-        if reason != self._last_reason:  # report each new kind of problem at once, count all
-            self._last_reason = reason
+        kind = kind or reason
+        if kind != self._last_reason:  # report each new kind of problem at once, count all
+            self._last_reason = kind
             self.diag.problem(WARN, reason, last_rejected=reason)
         else:
             self.diag.status(WARN, reason)
@@ -125,14 +135,18 @@ class ControllerNode(CabrigNode):
     def _on_state(self, msg: JointState) -> None:
         try:
             v = msgs.read_joint_state(msg, names.STATE_NAMES, ("velocity",))["velocity"]
-        except msgs.InvalidMessage as exc:
-            self._reject("rejected_states", f"state not answered: {exc}")
+            check_values("velocity", v)
+            new_run = self._gate.check(msgs.to_ns(msg.header.stamp),
+                                       self.get_clock().now().nanoseconds)
+        except (msgs.InvalidMessage, Implausible) as exc:
+            kind = getattr(exc, "reason", None)
+            if kind:
+                self.diag.count(f"rejected_states.{kind}")
+            self._reject("rejected_states", f"state not answered: {exc}", kind)
             return
-        stamp = msgs.to_ns(msg.header.stamp)
-        if stamp < self._last_stamp:  # time went back (a new run): start the filters afresh
+        if new_run:  # time went back (a new run): start the filters afresh
             self.law.reset()
             self.diag.count("resets")
-        self._last_stamp = stamp
         forces = self.law.command(v[:4], v[4:])
         if not np.all(np.isfinite(forces)):
             self._reject("nonfinite_commands", f"law gave non-finite forces {forces.tolist()}")

@@ -177,3 +177,34 @@ class InputStats:
                 out[f"rate_hz.{k}"] = round((v - prev.get(k, 0)) / (now - t0), 1)
         self._rate_ref = (tuple(self.received.items()), now)
         return out
+
+
+@dataclass
+class ClockGate:
+    """A stream judged against the receiver's own clock (the controllers' states).
+
+    Refused: a stamp more than `window_s` ahead of the clock; one more than `window_s` behind it
+    when the clock is sim time (`sim`, lockstep: /clock is published just before the state) or
+    when the stream has been on this clock (realtime); a repeat of the last stamp. A stamp
+    before the last one that passes is a new run (`check` returns True: reset the filters).
+    """
+
+    window_s: float
+    sim: bool
+    last: int = -1
+    _on_clock: bool = False
+
+    def check(self, stamp_ns: int, now_ns: int) -> bool:
+        window_ns = self.window_s * NS
+        if stamp_ns - now_ns > window_ns:
+            raise Implausible("future", f"stamp {(stamp_ns - now_ns) * 1e-9:.4g} s ahead of this "
+                              f"node's clock (limit {self.window_s:g} s)")
+        if (self.sim or self._on_clock) and now_ns - stamp_ns > window_ns:
+            raise Implausible("stale", f"stamp {(now_ns - stamp_ns) * 1e-9:.4g} s behind this "
+                              f"node's clock (limit {self.window_s:g} s)")
+        if stamp_ns == self.last:
+            raise Implausible("duplicate", f"stamp {stamp_ns} ns again")
+        new_run = stamp_ns < self.last
+        self.last = stamp_ns
+        self._on_clock = abs(now_ns - stamp_ns) <= window_ns
+        return new_run
