@@ -73,9 +73,9 @@ def test_stamp_mode_logs_header_stamps_and_receive_time_for_unstamped(tmp_path):
 
 
 def test_receive_mode_logs_receive_time_progress_still_stamp(tmp_path):
-    now = [123]
+    now = [10**9 - 123]  # the receive clock just behind the stamp (a plausible stamp)
     rec = _recording(tmp_path, "receive", now)
-    assert rec.store(STATE, serialize(js(10**9))) == 123
+    assert rec.store(STATE, serialize(js(10**9))) == 10**9 - 123
     assert rec.progress_ns == 10**9
     with pytest.raises(ValueError, match="valid: stamp, receive"):
         Recording(rec.writer, lambda: 0, "wall")

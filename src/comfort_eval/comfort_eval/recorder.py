@@ -22,6 +22,12 @@ held back by the state alone could overwrite the lagging writer's history (KEEP_
 Gating on the slowest of them keeps every sample in its writer's history until it is stored.
 "Stored" means handed to the bag writer; a killed recorder loses at most the open chunk
 (<= 1 s of log time).
+
+Time plausibility (cabrig_common.plausibility, issue 14): a header stamp is trusted (as log time
+and for progress) only up to `FUTURE_S` ahead of max(the receive clock, the newest stamp
+trusted so far); a stamp further ahead is logged at the receive time, counted in
+`implausible[topic]` and never moves progress. Streams that creep forward step by step (the
+road rig's look-ahead) pass; one message cannot jump the log time or the progress.
 """
 
 from __future__ import annotations
@@ -30,7 +36,13 @@ import struct
 import time
 from dataclasses import dataclass
 
+from cabrig_common.names import DT_NS
+from cabrig_common.plausibility import MAX_LOOKAHEAD_STEPS
+
 from .bagio import BagWriter, typestore
+
+FUTURE_S = MAX_LOOKAHEAD_STEPS * DT_NS * 1e-9  # s a stamp may be ahead (the road look-ahead)
+_FUTURE_NS = MAX_LOOKAHEAD_STEPS * DT_NS
 
 LOG_TIME_MODES = ("stamp", "receive")
 _UNSET_STAMP_AFTER_NS = 1_000_000_000
@@ -96,6 +108,18 @@ class Recording:
         self.stats: dict[str, TopicStats] = {}
         self._stamped: dict[str, bool] = {}
         self.started_wall = time.monotonic()
+        self.implausible: dict[str, int] = {}  # topic -> stamps refused (too far ahead)
+        self._trusted_ns = -1  # newest stamp trusted so far
+
+    def plausible(self, stamp: int) -> bool:
+        """A stamp at most FUTURE_S ahead of max(receive clock, newest trusted stamp)."""
+        if stamp <= self._trusted_ns + _FUTURE_NS:
+            ok = True
+        else:
+            ok = stamp <= self.now_ns() + _FUTURE_NS
+        if ok and stamp > self._trusted_ns:
+            self._trusted_ns = stamp
+        return ok
 
     def add_topic(self, name: str, msgtype: str, qos_profiles=None, type_hash=None) -> None:
         self.writer.add_topic(name, msgtype, qos_profiles=qos_profiles, type_hash=type_hash)
@@ -112,6 +136,10 @@ class Recording:
             t = stamp = leading_stamp_ns(cdr)
             if t <= 0 and (self.writer.end_ns or 0) >= _UNSET_STAMP_AFTER_NS:
                 t = self.now_ns()  # an unset header late in the run
+            elif not self.plausible(t):
+                self.implausible[topic] = self.implausible.get(topic, 0) + 1
+                t = self.now_ns()
+                stamp = -1  # moves no progress
         else:
             t = self.now_ns()
         t = max(t, 0)
@@ -122,6 +150,9 @@ class Recording:
         if topic in self._gate:
             if stamp is None:  # log_time:=receive: progress is still made of stamps
                 stamp = leading_stamp_ns(cdr) if len(cdr) >= 12 else t
+                if not self.plausible(stamp):
+                    self.implausible[topic] = self.implausible.get(topic, 0) + 1
+                    stamp = -1
             if stamp > self._newest.get(topic, -1):
                 self._newest[topic] = stamp
                 self._update_progress()

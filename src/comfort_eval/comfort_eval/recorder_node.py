@@ -29,7 +29,7 @@ from cabrig_common.node_runner import CabrigNode, main_for
 from cabrig_common.params import ConfigError, Param, ParamSet, non_negative, one_of, positive
 
 from .bagio import BagError, BagWriter, qos_dict, typestore
-from .recorder import LOG_TIME_MODES, Recording
+from .recorder import FUTURE_S, LOG_TIME_MODES, Recording
 
 HELP = """\
 bag_recorder_node: record the cabrig topics into a rosbag2 bag (MCAP storage).
@@ -373,6 +373,12 @@ class BagRecorderNode(CabrigNode):
         for topic, s in rec.stats.items():
             d.set(f"messages {topic}", s.messages)
         d.set("messages", rec.messages)
+        for topic, n in rec.implausible.items():
+            if d.values.get(f"implausible_stamps {topic}") != n:
+                if f"implausible_stamps {topic}" not in d.values:
+                    d.problem(WARN, f"{topic}: stamps more than {FUTURE_S:g} s ahead of the "
+                              "clock logged at receive time, not counted as progress")
+                d.set(f"implausible_stamps {topic}", n)
         d.set("bytes", rec.bytes)
         d.set("topics", len(rec.stats))
         if rec.progress_ns is not None:
