@@ -322,8 +322,9 @@ def test_gain_changes_take_effect_and_lqr_re_solves():
     with pytest.raises(ValueError, match="q_scale must be > 0"):
         lqr.set_gains(q_scale=0.0)
     assert lqr.G == pytest.approx(g1)
-    with pytest.raises(ValueError, match="no stabilising Riccati solution"):
-        lqr.set_gains(r_scale=1e30)  # numerically no control: the undamped cab stays undamped
+    # numerically no control (the undamped cab stays undamped): now refused by the gain's range
+    with pytest.raises(ValueError, match=r"no stabilising Riccati solution|<= 1e\+07"):
+        lqr.set_gains(r_scale=1e30)
     assert lqr.check_gain("r_scale", 1e30) and lqr.gains["r_scale"] == 1.0
     assert lqr.G == pytest.approx(g1)
     lqr.set_gains(q_scale=10.0)

@@ -59,8 +59,9 @@ class Law:
         number = isinstance(value, (int, float)) and not isinstance(value, bool)
         if not (number and math.isfinite(value)):
             return f"{name} must be a finite number, got {value!r}"
-        if value < 0 or (spec.positive and value == 0):
-            return f"{name} must be {'> 0' if spec.positive else '>= 0'}, got {value!r}"
+        if value < 0 or (spec.positive and value == 0) or value > spec.hi:
+            return (f"{name} must be {'> 0' if spec.positive else '>= 0'} and <= {spec.hi:g}, "
+                    f"got {value!r}")
         return None
 
     def set_gains(self, **gains) -> None:

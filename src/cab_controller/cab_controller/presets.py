@@ -18,6 +18,7 @@ V0 = 0.01  # m/s, no-jerk v0 of every semi-active preset (thesis section 4.2)
 class GainSpec:
     description: str  # what it is, with its unit
     positive: bool = False  # True: must be > 0; False: >= 0
+    hi: float = 1e7  # upper limit, the gain's unit (the thesis's largest gains are ~1e5)
 
 
 GAINS: Mapping[str, Mapping[str, GainSpec]] = MappingProxyType({

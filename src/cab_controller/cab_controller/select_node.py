@@ -17,7 +17,7 @@ from std_msgs.msg import String
 
 from cabrig_common import names, qos
 from cabrig_common.node_runner import CabrigNode, main_for
-from cabrig_common.params import ConfigError, Param, ParamSet, positive
+from cabrig_common.params import ConfigError, Param, ParamSet, duration, integer
 
 HELP = """controller_select: switch the damper_mux's active controller and wait for it.
 
@@ -60,10 +60,10 @@ class SelectNode(CabrigNode):
             Param("name", "", "controller to select at once", read_only=True),
             Param("mux", "damper_mux", "node name of the damper_mux", read_only=True),
             Param("timeout", 10.0, "wall s to wait for the mux and for each confirmation",
-                  positive, read_only=True),
+                  duration(3600.0, 1e-3), read_only=True),
             Param("subscribers", 1, "matched subscribers of the select topic to wait for before "
                   "the first request (2 with a recorder, so the bag holds every request)",
-                  lambda v: None if v >= 1 else f"must be >= 1, got {v}", read_only=True),
+                  integer(1, 100), read_only=True),
         ]).values
         sched = self.declare_parameter(
             "schedule", Parameter.Type.STRING_ARRAY,

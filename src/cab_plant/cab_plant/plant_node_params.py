@@ -5,7 +5,8 @@ import textwrap
 from cab_plant.hardware import KINDS
 from cab_plant.plant_node_io import IMUS
 from cab_plant.truck import NOISE_SCALE
-from cabrig_common.params import Param, in_range, non_negative, one_of, positive
+from cabrig_common.params import Param, duration, in_range, integer, one_of
+from cabrig_common.plausibility import HORIZON_S
 
 HARDWARE = KINDS  # passive, passive_linear, semi_active, semi_active_ideal, active
 # Sections of the vehicle description the truck model reads (declared as parameters so that
@@ -20,20 +21,12 @@ def _hardware_rear(v):
     return None if v == "" else one_of(HARDWARE)(v)
 
 
-def _int_at_least(lo: int):
-    def check(v):
-        return None if isinstance(v, int) and not isinstance(v, bool) and v >= lo else (
-            f"must be an integer >= {lo}, got {v!r}")
-
-    return check
-
-
 PARAMS = (
     Param("mode", "lockstep", "lockstep (steps when the command for the published state came; "
           "publishes /clock) or realtime (400 Hz wall timer)", one_of(("lockstep", "realtime")),
           read_only=True),
     Param("duration", 0.0, "s, sim time to run; stops after publishing the state at t = duration "
-          "and exits 0; 0 = run until stopped", non_negative),
+          "and exits 0; 0 = run until stopped", duration(HORIZON_S)),
     Param("hardware_front", "passive", "cab damper hardware of the front corners: "
           + ", ".join(HARDWARE), one_of(HARDWARE), read_only=True),
     Param("hardware_rear", "", "hardware of the rear corners (same choices); empty = as the front",
@@ -42,27 +35,30 @@ PARAMS = (
           in_range(0.5, 100.0), read_only=True),
     Param("step_timeout", 1.0, "s (wall), lockstep: wait this long for the command and road "
           "samples of a step, then step with the dampers fail-safe / the road held (reported)",
-          positive),
+          duration(3600.0, 1e-3)),
     Param("startup_timeout", 30.0, "s (wall), wait this long for the first road samples, a "
-          "command publisher and the state subscribers, then exit 2", positive),
+          "command publisher and the state subscribers, then exit 2", duration(3600.0, 0.1)),
     Param("state_subscribers", 1, "matched subscribers of /cab/suspension/state to wait for "
           "before step 0 (every controller, the mux, the recorder), so none misses state 0",
-          _int_at_least(1), read_only=True),
+          integer(1, 1000), read_only=True),
     Param("stale_after", 0.01, "s, realtime: a command (by its stamp) or road sample (by arrival) "
-          "older than this is stale: dampers fail-safe / road held (reported)", positive),
+          "older than this is stale: dampers fail-safe / road held (reported); a command stamped "
+          "further ahead of the wall clock is refused", duration(1.0, 1e-3)),
     Param("wait_for_recorder", False, "lockstep: also wait for a /bag_recorder/progress publisher "
           "and never run more than recorder_max_lead steps ahead of what it has stored",
           read_only=True),
     Param("recorder_max_lead", 40, "steps, how far the published state may run ahead of the "
-          "recorder's progress", _int_at_least(1)),
-    Param("end_grace", 0.5, "s (wall), wait after the last state before exiting", non_negative),
+          "recorder's progress", integer(1, 100_000)),
+    Param("end_grace", 0.5, "s (wall), wait after the last state before exiting",
+          duration(60.0)),
     Param("failsafe_after", 4, "invalid commands in a row before the dampers go fail-safe; until "
-          "then the last valid command is held", _int_at_least(1)),
+          "then the last valid command is held", integer(1, 1_000_000)),
     Param("sensor_noise", 0.0, "m/s2, accelerometer white-noise sigma of the truck model (other "
-          "signals scaled, see docs/cab_plant.md); 0 = exact", non_negative, read_only=True),
+          "signals scaled, see docs/cab_plant.md); 0 = exact", in_range(0.0, 100.0),
+          read_only=True),
     Param("sensor_latency_steps", 0, "steps, delay of every published sensor value (stamps stay "
-          "current)", _int_at_least(0), read_only=True),
-    Param("seed", 0, "seed of the sensor noise (runs are reproducible)", _int_at_least(0),
+          "current)", integer(0, 10_000), read_only=True),
+    Param("seed", 0, "seed of the sensor noise (runs are reproducible)", integer(0, 2**63 - 1),
           read_only=True),
 )
 

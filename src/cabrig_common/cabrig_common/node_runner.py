@@ -2,7 +2,8 @@
 
 Every console script calls `run(NodeClass, help_text)`. `--help` (before any `--ros-args`)
 prints the help and exits 0. SIGINT/SIGTERM end the run cleanly (exit 0). A `ConfigError`
-raised while the node is built is printed as `error: ...` and exits 2. A node that finishes
+raised while the node is built (or a parameter rclpy itself refuses, or a malformed
+`--ros-args`) is printed as `error: ...` and exits 2, without a traceback. A node that finishes
 its job calls `node.finish(code)`. The executor is rclpy's EventsExecutor (about twice the
 message rate of the default one); `CABRIG_EXECUTOR=single` switches back to the
 SingleThreadedExecutor. Never call the EventsExecutor's spin() without a timeout (rclpy 7.1.6
@@ -13,6 +14,7 @@ import os
 import sys
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
@@ -54,12 +56,19 @@ def run(node_factory, help_text: str, argv=None) -> int:
     if wants_help(argv):
         print(help_text.strip())
         return 0
-    rclpy.init(args=argv)
+    try:
+        rclpy.init(args=argv)
+    except Exception as exc:  # rcl refuses the command line (e.g. a malformed -p)
+        print(f"error: invalid command line: {exc}", file=sys.stderr)
+        return 2
     node = None
     code = 0
     try:
         executor = make_executor()
-        node = node_factory()
+        try:
+            node = node_factory()
+        except ParameterException as exc:  # rclpy refused a parameter value
+            raise ConfigError(f"invalid parameter: {exc}") from None
         executor.add_node(node)
         # rclpy 7.1.6's EventsExecutor never returns from spin() or from
         # spin_until_future_complete() without a timeout: spin in slices instead.

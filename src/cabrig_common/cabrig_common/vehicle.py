@@ -39,6 +39,24 @@ def load_vehicle(path: str | Path | None = None) -> dict:
 
 def declare_vehicle(node, prefixes: tuple[str, ...]) -> dict:
     """Declare the vehicle parameters under `prefixes` on `node` (defaults from the packaged
-    file, overridden by --params-file) and return their values, flat."""
+    file, overridden by --params-file) and return their values, flat. A value of another type
+    than the packaged one (an int for a float is fine) or beyond params.bounded raises
+    ConfigError naming every such key."""
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    from .params import ConfigError, bounded
+
     defaults = {k: v for k, v in load_vehicle().items() if k.startswith(prefixes)}
-    return {k: node.declare_parameter(k, v).value for k, v in defaults.items()}
+    out, problems = {}, []
+    for k, v in defaults.items():
+        got = node.declare_parameter(k, v, ParameterDescriptor(dynamic_typing=True)).value
+        if isinstance(v, float) and isinstance(got, int) and not isinstance(got, bool):
+            got = float(got)
+        err = (f"must be of type {type(v).__name__}, got {got!r}"[:200]
+               if type(got) is not type(v) else bounded(got))
+        if err:
+            problems.append(f"{k}: {err}")
+        out[k] = got
+    if problems:
+        raise ConfigError("invalid vehicle parameters:\n  " + "\n  ".join(problems))
+    return out

@@ -26,7 +26,7 @@ from cabrig_common import names, qos
 from cabrig_common.diagnostics import OK, WARN, Diagnostics
 from cabrig_common.msgs import from_ns, to_ns
 from cabrig_common.node_runner import CabrigNode, main_for
-from cabrig_common.params import Param, ParamSet, positive
+from cabrig_common.params import Param, ParamSet, duration, in_range
 
 from .iso2631 import comfort_label
 from .metrics_live import LiveComfort
@@ -66,10 +66,11 @@ class ComfortMonitorNode(CabrigNode):
             Param("imu_topic", names.IMU_B_PILLAR, "sensor_msgs/Imu topic to evaluate",
                   read_only=True),
             Param("sample_rate_hz", float(names.RATE_HZ),
-                  "IMU sample rate the weighting filters are built for, Hz", positive,
+                  "IMU sample rate the weighting filters are built for, Hz", in_range(1.0, 1e5),
                   read_only=True),
-            Param("window_s", 10.0, "length of the recent window, s", positive, read_only=True),
-            Param("period_s", 1.0, "publication period in IMU time, s", positive),
+            Param("window_s", 10.0, "length of the recent window, s", duration(3600.0, 1e-3),
+                  read_only=True),
+            Param("period_s", 1.0, "publication period in IMU time, s", duration(3600.0, 1e-3)),
         ])
         p = self.params.values
         self.fs = p["sample_rate_hz"]

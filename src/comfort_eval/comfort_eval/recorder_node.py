@@ -26,7 +26,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from cabrig_common import names, qos
 from cabrig_common.diagnostics import WARN, Diagnostics
 from cabrig_common.node_runner import CabrigNode, main_for
-from cabrig_common.params import ConfigError, Param, ParamSet, non_negative, one_of, positive
+from cabrig_common.params import ConfigError, Param, ParamSet, duration, integer, one_of
 
 from .bagio import BagError, BagWriter, qos_dict, typestore
 from .recorder import FUTURE_S, LOG_TIME_MODES, Recording
@@ -113,7 +113,8 @@ class BagRecorderNode(CabrigNode):
                     read_only=True,
                 ),
                 Param(
-                    "depth", 1000, "subscription history depth (messages)", positive, read_only=True
+                    "depth", 1000, "subscription history depth (messages)", integer(1, 100_000),
+                    read_only=True,
                 ),
                 Param(
                     "log_time",
@@ -122,12 +123,15 @@ class BagRecorderNode(CabrigNode):
                     one_of(LOG_TIME_MODES),
                     read_only=True,
                 ),
-                Param("progress_every", 4, "publish progress every N stored states", positive),
+                Param(
+                    "progress_every", 4, "publish progress every N stored states",
+                    integer(1, 10_000),
+                ),
                 Param(
                     "flush_after",
                     FLUSH_AFTER,
                     "flush an open chunk older than this (s wall)",
-                    non_negative,
+                    duration(60.0),
                 ),
             ],
         )
@@ -156,8 +160,8 @@ class BagRecorderNode(CabrigNode):
         bag = p["bag"] or f"bags/rosbag2_{datetime.now(UTC):%Y_%m_%d-%H_%M_%S}"
         try:
             writer = BagWriter(bag, custom_data={"recorder": "cabrig bag_recorder_node"})
-        except BagError as exc:
-            raise ConfigError(str(exc)) from None
+        except (BagError, OSError) as exc:
+            raise ConfigError(f"bag {bag!r}: {exc}") from None
         clock = self.get_clock()
         self.recording = Recording(
             writer, lambda: clock.now().nanoseconds, p["log_time"], names.STATE, PLANT_STEP_TOPICS

@@ -20,7 +20,7 @@ from cabrig_common import diagnostics as dg
 from cabrig_common import names, qos
 from cabrig_common.msgs import joint_state, to_ns
 from cabrig_common.node_runner import CabrigNode, main_for
-from cabrig_common.params import ConfigError, Param, ParamSet, in_range, non_negative, one_of
+from cabrig_common.params import ConfigError, Param, ParamSet, in_range, one_of
 from cabrig_common.vehicle import declare_vehicle, load_vehicle
 
 from .scenarios import SCENARIOS, build
@@ -65,8 +65,9 @@ def _base_params():
     return [
         Param("scenario", "less", "scenario name", one_of(tuple(SCENARIOS)), True),
         Param("seed", 0, "random seed (integer >= 0)", _seed_check, True),
-        Param("speed", 0.0, "m/s, driving speed; 0 = the scenario default", non_negative, True),
-        Param("road_length", 1000.0, "m, road length", None, True),
+        Param("speed", 0.0, "m/s, driving speed; 0 = the scenario default", in_range(0.0, 100.0),
+              True),
+        Param("road_length", 1000.0, "m, road length", in_range(1.0, 1e5), True),
         Param("mode", "lockstep", "lockstep or realtime", one_of(("lockstep", "realtime")), True),
         Param("lookahead_steps", 40, "lockstep: samples published ahead of /clock",
               in_range(1, 150), True),
