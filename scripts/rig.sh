@@ -14,7 +14,10 @@ where a ros2 CLI with the cabrig packages exists, the console scripts otherwise)
 recorder, the damper mux, one controller node per --controller (hot standby behind the mux),
 the road rig, controller_select (with --switch) and last the plant. Records every topic to the
 bag DIR, stops every process it started (also on Ctrl-C / SIGTERM) and exits 0 when the run
-completed (the plant finished --duration and the recorder closed the bag).
+completed (the plant finished --duration and the recorder closed the bag). Hot standby: a
+controller (not the fallback) that dies while the fallback runs is an event, listed with its
+time at the end and in DIR/logs/events.log; a dead plant, mux, recorder, road rig or fallback
+fails the run.
 
 required:
   --scenario S          road scenario: less, badly, iso_A..iso_H, long_dip, bump, pothole,
@@ -232,26 +235,40 @@ SELECT_DONE=""
 [ "${#SCHEDULE[@]}" -gt 0 ] && SELECT_PID=${PIDS[-2]}
 
 # ---- wait for the plant ------------------------------------------------------------------------
-# The progress line (sim time reached) comes from a small monitor of the plant's diagnostics.
-if [ "$QUIET" = 0 ]; then
-  set -m
-  python -m comfort_eval.study.monitor --ros-args -p "duration:=$DURATION" 2>/dev/null </dev/null &
-  set +m
-  PIDS+=("$!")
-  LABELS+=(monitor)
-fi
+is_standby() {  # label: a controller other than the fallback, while the fallback still runs
+  local name=$1 i c known=0
+  [ "$name" = "$FALLBACK" ] && return 1
+  for c in "${CONTROLLERS[@]}"; do [ "$c" = "$name" ] && known=1; done
+  [ "$known" = 1 ] || return 1
+  for i in "${!LABELS[@]}"; do
+    [ "${LABELS[$i]}" = "$FALLBACK" ] && { alive "${PIDS[$i]}"; return; }
+  done
+  return 1
+}
 START=$SECONDS
+START_NS=$(date +%s%N)
 FAILED=""
+EVENTS=()    # hot standby: controllers that died while the mux had a live fallback
+declare -A GONE=()
 while alive "$PLANT_PID"; do
   for i in "${!PIDS[@]}"; do
     pid=${PIDS[$i]}
-    { [ "$pid" = "$PLANT_PID" ] || [ "$pid" = "$SELECT_DONE" ] || alive "$pid"; } && continue
+    { [ "$pid" = "$PLANT_PID" ] || [ "$pid" = "$SELECT_DONE" ] || [ -n "${GONE[$pid]:-}" ] ||
+      alive "$pid"; } && continue
     if [ "$pid" = "$SELECT_PID" ]; then  # controller_select ends once its switches are confirmed
       wait "$pid"
       rc=$?
       SELECT_DONE=$pid
       [ "$rc" = 0 ] && continue
       FAILED="controller_select exited with status $rc (a switch was refused or not confirmed)"
+    elif is_standby "${LABELS[$i]}"; then  # the mux falls back to the fallback: an event
+      wait "$pid"
+      rc=$?
+      GONE[$pid]=1
+      at=$(( ($(date +%s%N) - START_NS) / 1000000 ))
+      EVENTS+=("controller ${LABELS[$i]} died (status $rc) at $((at / 1000)).$(printf %03d $((at % 1000))) s wall after the start")
+      echo "rig.sh: ${EVENTS[-1]}; the mux falls back to $FALLBACK" >&2
+      continue
     else
       FAILED="${LABELS[$i]} exited before the run ended"
     fi
@@ -283,6 +300,11 @@ if [ -n "$FAILED" ]; then
     tail -n 5 "$f" >&2
   done
   exit 1
+fi
+if [ "${#EVENTS[@]}" -gt 0 ]; then
+  printf '%s\n' "${EVENTS[@]}" > "$LOGS/events.log"
+  echo "rig.sh: events during the run (hot standby held):"
+  printf '  %s\n' "${EVENTS[@]}"
 fi
 echo "rig.sh: run completed in $((SECONDS - START)) s wall: $BAG"
 }; exit
