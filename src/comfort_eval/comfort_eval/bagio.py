@@ -42,7 +42,12 @@ DIR`".
 
 Repairing: `repair(DIR)` rebuilds a bag whose writer died: it keeps every intact chunk (CRC
 checked), rewrites the MCAP with a summary, writes `metadata.yaml`, and returns a
-`RepairReport` of what was recovered and what was lost.
+`RepairReport` of what was recovered and what was lost: the damaged tail, and the steps the
+recorder had acknowledged (`PROGRESS_FILE`, written by bag_recorder_node with every progress
+it publishes) but that are not in the recovered data, in steps and seconds, plus the plant's
+step count where its diagnostics in the bag name it. A killed recorder loses at most its open
+chunk: <= CHUNK_BYTES (1 MiB) of messages, handed to the writer within the last `flush_after`
+(1 s wall) - in lockstep at 6x real time up to ~6 s of sim time, fewer when the chunk fills.
 """
 
 from __future__ import annotations
@@ -68,6 +73,36 @@ LIBRARY = "cabrig comfort_eval.bagio"
 METADATA_FILE = "metadata.yaml"
 CHUNK_SPAN_NS = 1_000_000_000  # ns of log time per MCAP chunk at most
 CHUNK_BYTES = 1 << 20  # uncompressed bytes per MCAP chunk at most
+PROGRESS_FILE = "recorder_progress"  # the recorder's newest acknowledged progress (ns, text)
+PROGRESS_WIDTH = 21  # bytes: 20 digits and a newline, rewritten in place
+STATE_TOPIC = "/cab/suspension/state"
+DIAGNOSTICS_TOPIC = "/diagnostics"
+STEP_NS = 2_500_000  # the plant step (cabrig_common.names.DT_NS)
+
+
+class ProgressFile:
+    """The recorder's acknowledged progress beside the bag: one number, rewritten in place
+    (pwrite, no fsync: it survives the recorder's SIGKILL, not a power loss)."""
+
+    def __init__(self, bag_dir):
+        self._fd = os.open(Path(bag_dir) / PROGRESS_FILE, os.O_WRONLY | os.O_CREAT, 0o644)
+
+    def write(self, progress_ns: int) -> None:
+        os.pwrite(self._fd, b"%020d\n" % progress_ns, 0)
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+
+def read_progress(bag_dir) -> int | None:
+    """The acknowledged progress (ns) a recorder left in `bag_dir`, or None."""
+    try:
+        text = (Path(bag_dir) / PROGRESS_FILE).read_bytes()[:PROGRESS_WIDTH]
+        return int(text)
+    except (OSError, ValueError):
+        return None
 _MCAP_MAGIC = b"\x89MCAP0\r\n"
 _TRUNCATED = "truncated (no MCAP footer: the writer was killed?)"
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}  # rosbag2's "infinite" duration
@@ -677,6 +712,22 @@ class RepairReport:
     lost_span_ns: tuple | None = None  # (start, end) log times of a partial chunk, if known
     problem: str = ""  # what was wrong ('' if the MCAP was intact)
     rebuilt: bool = False  # the MCAP file was rewritten
+    topic_end_ns: dict = field(default_factory=dict)  # topic -> last recovered log time
+    acknowledged_ns: int | None = None  # the recorder's last acknowledged progress
+    plant_steps: int | None = None  # the plant's step count, from its last diagnostics
+
+    @property
+    def state_end_ns(self) -> int | None:
+        return self.topic_end_ns.get(STATE_TOPIC)
+
+    @property
+    def lost_steps(self) -> int:
+        """Steps the recorder acknowledged (or the plant reported) that were not recovered."""
+        end = self.state_end_ns
+        have = -1 if end is None else end // STEP_NS
+        want = max(-1 if self.acknowledged_ns is None else self.acknowledged_ns // STEP_NS,
+                   -1 if self.plant_steps is None else self.plant_steps)
+        return max(0, want - have)
 
     @property
     def messages_recovered(self) -> int:
@@ -699,8 +750,19 @@ class RepairReport:
                 a, b = self.lost_span_ns
                 lost += f" (a partial chunk of log time {a * 1e-9:.3f} .. {b * 1e-9:.3f} s)"
             lines.append(lost)
-        else:
-            lines.append("  nothing lost")
+        end = self.state_end_ns
+        have = "no state" if end is None else f"states to t = {end * 1e-9:.4f} s"
+        if self.acknowledged_ns is not None:
+            lines.append(f"  the recorder acknowledged t = {self.acknowledged_ns * 1e-9:.4f} s;"
+                         f" recovered {have}")
+        if self.plant_steps is not None:
+            lines.append(f"  the plant reported {self.plant_steps} steps in its diagnostics")
+        if self.lost_steps:
+            lines.append(f"  lost {self.lost_steps} steps ({self.lost_steps * STEP_NS * 1e-9:.4f}"
+                         " s) of acknowledged data")
+        elif not self.lost_bytes:
+            lines.append("  nothing lost" if self.acknowledged_ns is not None else
+                         "  nothing lost on disk (no recorder progress file to compare with)")
         return "\n".join(lines)
 
 
@@ -746,6 +808,9 @@ def repair(path) -> RepairReport:
             )
         )
     report.counts = {t[0]: t[4] for t in topics}
+    report.topic_end_ns = {scan.channels[c].topic: t for c, t in scan.ends.items()
+                           if c in scan.channels}
+    report.acknowledged_ns = read_progress(path)
     if not (path / METADATA_FILE).exists() or not intact:
         if not (path / METADATA_FILE).exists() and intact:
             report.problem = f"{METADATA_FILE} missing"
@@ -753,7 +818,25 @@ def repair(path) -> RepairReport:
             path,
             _metadata(mcap_path.name, topics, report.start_ns, report.end_ns, scan.custom_data),
         )
+    report.plant_steps = _plant_steps(path, report.topic_end_ns)
     return report
+
+
+def _plant_steps(path: Path, ends: dict) -> int | None:
+    """The plant's step count in its last recovered /diagnostics (key `steps`), or None."""
+    if DIAGNOSTICS_TOPIC not in ends:
+        return None
+    steps = None
+    try:
+        for _, _, msg in BagReader(path).messages([DIAGNOSTICS_TOPIC]):
+            for st in msg.status:
+                if st.name == "plant_node":
+                    for kv in st.values:
+                        if kv.key == "steps" and kv.value.isdigit():
+                            steps = max(steps or 0, int(kv.value))
+    except BagError:
+        return None
+    return steps
 
 
 @dataclass
@@ -764,6 +847,7 @@ class _Scan:
     header: Header | None = None
     custom_data: dict = field(default_factory=dict)
     good_end: int = 0  # file offset after the last intact record
+    ends: dict = field(default_factory=dict)  # channel id -> last log time
 
 
 def _scan(mcap_path: Path, report: RepairReport) -> _Scan:
@@ -805,6 +889,8 @@ def _scan_chunk(chunk: Chunk, scan: _Scan, report: RepairReport):
             scan.channels[r.id] = r
         elif isinstance(r, Message):
             scan.counts[r.channel_id] = scan.counts.get(r.channel_id, 0) + 1
+            if r.log_time > scan.ends.get(r.channel_id, -1):
+                scan.ends[r.channel_id] = r.log_time
             if report.start_ns is None or r.log_time < report.start_ns:
                 report.start_ns = r.log_time
             if report.end_ns is None or r.log_time > report.end_ns:

@@ -28,7 +28,7 @@ from cabrig_common.diagnostics import WARN, Diagnostics
 from cabrig_common.node_runner import CabrigNode, main_for
 from cabrig_common.params import ConfigError, Param, ParamSet, duration, integer, one_of
 
-from .bagio import BagError, BagWriter, qos_dict, typestore
+from .bagio import BagError, BagWriter, ProgressFile, qos_dict, typestore
 from .recorder import FUTURE_S, LOG_TIME_MODES, Recording
 
 HELP = """\
@@ -162,6 +162,8 @@ class BagRecorderNode(CabrigNode):
             writer = BagWriter(bag, custom_data={"recorder": "cabrig bag_recorder_node"})
         except (BagError, OSError) as exc:
             raise ConfigError(f"bag {bag!r}: {exc}") from None
+        # every acknowledged progress also goes beside the bag: `comfort_eval repair` compares
+        self._progress_file = ProgressFile(writer.path)
         clock = self.get_clock()
         self.recording = Recording(
             writer, lambda: clock.now().nanoseconds, p["log_time"], names.STATE, PLANT_STEP_TOPICS
@@ -356,6 +358,7 @@ class BagRecorderNode(CabrigNode):
             return
         msg = ClockMsg()
         msg.clock.sec, msg.clock.nanosec = divmod(progress, 1_000_000_000)
+        self._progress_file.write(progress)  # before the plant may rely on it
         self.progress_pub.publish(msg)
         self._published_ns = progress
 
@@ -396,6 +399,7 @@ class BagRecorderNode(CabrigNode):
             return
         self._closed = True
         self.recording.close()
+        self._progress_file.close()
         print(self.recording.summary(), flush=True)
 
 
