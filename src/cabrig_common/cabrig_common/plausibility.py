@@ -111,15 +111,21 @@ def check_values(kind: str, values: Sequence[float], what: str = "") -> None:
 class SequenceGate:
     """Lockstep sequence of one stream (the mux's states): each stamp the step after the last.
 
-    Accepted: the expected step; the first stamp; after `resync_s` wall s with nothing accepted,
-    any stamp on the grid (a new run, which starts at 0, or a late joiner). Refused: off the
-    grid, beyond the horizon, a repeat, any other step. So one bad stamp can neither move the
-    sequence nor make the receiver deaf for longer than resync_s.
+    Accepted as the expected step: the step after the last, or the first stamp. Accepted as a
+    new sequence (a new run, which starts at 0, or a stream the receiver lost): any stamp on
+    the grid after `resync_s` wall s with nothing accepted, or the third of `RESYNC_RUN`
+    refused stamps that follow each other step by step (a real stream; one bad stamp accepted
+    first cannot hold the receiver off it for more than two steps). Refused: off the grid,
+    beyond the horizon, a repeat, any other step; a refusal never moves `last`.
     """
 
     resync_s: float = 1.0
     last: int = -1  # ns, the last accepted stamp
     last_wall: float = -math.inf
+    _runs: dict = field(default_factory=dict)  # next stamp of a refused run -> its length
+
+    RESYNC_RUN = 3
+    MAX_RUNS = 16
 
     def check(self, stamp_ns: int, now: float) -> bool:
         """True when accepted as the expected step; False when accepted as a new sequence."""
@@ -131,8 +137,15 @@ class SequenceGate:
         elif stamp_ns == self.last:
             raise Implausible("duplicate", f"stamp {stamp_ns} ns again")
         else:
-            raise Implausible("unexpected_step", f"step {stamp_ns // DT_NS}, expected "
-                              f"{self.last // DT_NS + 1}")
+            run = self._runs.pop(stamp_ns, 0) + 1
+            if run < self.RESYNC_RUN:
+                self._runs[stamp_ns + DT_NS] = run
+                while len(self._runs) > self.MAX_RUNS:
+                    del self._runs[next(iter(self._runs))]
+                raise Implausible("unexpected_step", f"step {stamp_ns // DT_NS}, expected "
+                                  f"{self.last // DT_NS + 1}")
+            expected = False
+        self._runs.clear()
         self.last, self.last_wall = stamp_ns, now
         return expected
 
