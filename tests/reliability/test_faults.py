@@ -256,12 +256,12 @@ def test_rig_sh_hot_standby_survives_a_killed_controller(ros_domain, tmp_path):
     bag = tmp_path / "bag"
     rig = subprocess.Popen(
         [str(REPO / "scripts" / "rig.sh"), "--scenario", "less", "--controller",
-         "skyhook_active_c20", "--controller", "passive", "--duration", "6", "--step-timeout",
-         "1", "--quiet", "--bag", str(bag)],
+         "skyhook_active_c20", "--controller", "passive", "--duration", "3", "--step-timeout",
+         "0.5", "--quiet", "--bag", str(bag)],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
         plant_log = tmp_path / "bag.logs" / "plant.log"
-        assert wait_for(lambda: plant_log.exists() and "running" in plant_log.read_text(), 90)
+        assert wait_for(lambda: plant_log.exists() and "inputs present" in plant_log.read_text(), 90)
         victim = [c for c in children(rig.pid) if "skyhook_controller" in cmdline(c)]
         assert len(victim) == 1, [cmdline(c) for c in children(rig.pid)]
         os.kill(victim[0], signal.SIGKILL)

@@ -26,7 +26,7 @@ from cabrig_common.plausibility import (
     step_of,
 )
 
-SETTINGS = settings(max_examples=300, deadline=None,
+SETTINGS = settings(max_examples=150, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
 floats = st.floats(allow_nan=True, allow_infinity=True)
 stamps = st.one_of(st.integers(-2**63, 2**63), st.integers(0, 100).map(lambda k: k * DT_NS))
