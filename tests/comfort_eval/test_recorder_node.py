@@ -199,7 +199,7 @@ def test_back_pressure_fast_run_loses_nothing_sigterm_closes(nodes, plant, tmp_p
     assert invalid.wait(30) == 2
     text = nodes.output(invalid)
     assert "log_time: unknown value 'wall'; valid: stamp, receive" in text, text
-    assert "depth: must be a finite number > 0" in text, text
+    assert "depth: must be an integer in [1, 100000]" in text, text
     assert not (tmp_path / "never").exists()
 
 

@@ -261,7 +261,8 @@ def test_rig_sh_hot_standby_survives_a_killed_controller(ros_domain, tmp_path):
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
         plant_log = tmp_path / "bag.logs" / "plant.log"
-        assert wait_for(lambda: plant_log.exists() and "inputs present" in plant_log.read_text(), 90)
+        assert wait_for(lambda: plant_log.exists()
+                        and "inputs present" in plant_log.read_text(), 90)
         victim = [c for c in children(rig.pid) if "skyhook_controller" in cmdline(c)]
         assert len(victim) == 1, [cmdline(c) for c in children(rig.pid)]
         os.kill(victim[0], signal.SIGKILL)
@@ -277,3 +278,23 @@ def test_rig_sh_hot_standby_survives_a_killed_controller(ros_domain, tmp_path):
     mux_log = (bag / "logs" / "damper_mux.log").read_text()
     assert "falling back to passive" in mux_log
     assert math.isfinite(float(events.split(" at ")[1].split()[0]))
+
+
+def test_road_rig_ignores_a_clock_far_ahead(nodes: NodeProcesses, ros_domain):
+    """/clock stamped 2e9 s must not make the road rig publish 8e11 samples (before: it hung
+    publishing); the real clock goes on."""
+    t = TestNode("fake_plant")
+    try:
+        n = t.node
+        clock = n.create_publisher(Clock, names.CLOCK, qos.STREAM)
+        t.collect(JointState, names.ROAD_POSTS, qos.STREAM_HISTORY)
+        t.collect(JointState, names.STEERING, qos.STREAM_HISTORY)
+        rig = nodes.start("road_rig_node", params={"use_sim_time": True, "lookahead_steps": 10})
+        assert wait_for(lambda: len(t.messages(names.ROAD_POSTS)) == 11, 60), nodes.output(rig)
+        clock.publish(Clock(clock=msgs.from_ns(2_000_000_000 * NS)))
+        clock.publish(Clock(clock=msgs.from_ns(5 * DT_NS)))
+        assert wait_for(lambda: len(t.messages(names.ROAD_POSTS)) == 16, 10)
+        assert not wait_for(lambda: len(t.messages(names.ROAD_POSTS)) > 16, 1.0)
+        assert rig.poll() is None
+    finally:
+        t.close()

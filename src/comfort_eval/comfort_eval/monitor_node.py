@@ -27,9 +27,11 @@ from cabrig_common.diagnostics import OK, WARN, Diagnostics
 from cabrig_common.msgs import from_ns, to_ns
 from cabrig_common.node_runner import CabrigNode, main_for
 from cabrig_common.params import Param, ParamSet, duration, in_range
+from cabrig_common.plausibility import ClockGate, Implausible
 
 from .iso2631 import comfort_label
 from .metrics_live import LiveComfort
+from .recorder import FUTURE_S
 
 TOPIC_AW = "/cab/comfort/aw"
 TOPIC_AV = "/cab/comfort/av"
@@ -82,6 +84,8 @@ class ComfortMonitorNode(CabrigNode):
         self.pub_av_win = self.create_publisher(Float64, TOPIC_AV_WINDOW, qos.EVENTS)
         self.create_subscription(Imu, p["imu_topic"], self._on_imu, IMU_QOS)
         self.last_ns = None
+        # issue 14: a stamp far ahead of the node's clock would make every later sample "old"
+        self._gate = ClockGate(FUTURE_S, bool(self.get_parameter("use_sim_time").value))
         self.next_pub_ns = None
         self.frame_id = ""
         self.diag.status(OK, f"waiting for {p['imu_topic']}")
@@ -94,6 +98,13 @@ class ComfortMonitorNode(CabrigNode):
             self.diag.count("rejected_nan")
             self.diag.problem(WARN, f"NaN/inf acceleration at {t * 1e-9:.4f} s ignored")
             return
+        try:
+            self._gate.check(t, self.get_clock().now().nanoseconds)
+        except Implausible as exc:
+            self.diag.count(f"rejected_stamp.{exc.reason}")
+            if exc.reason != "duplicate":
+                self.diag.problem(WARN, f"implausible IMU stamp ({exc}); sample ignored")
+                return
         if self.last_ns is not None and t <= self.last_ns:
             self.diag.count("rejected_stamp")
             self.diag.problem(WARN, f"stamp {t * 1e-9:.4f} s not after {self.last_ns * 1e-9:.4f}"

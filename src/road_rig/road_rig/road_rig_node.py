@@ -21,6 +21,7 @@ from cabrig_common import names, qos
 from cabrig_common.msgs import joint_state, to_ns
 from cabrig_common.node_runner import CabrigNode, main_for
 from cabrig_common.params import ConfigError, Param, ParamSet, in_range, one_of
+from cabrig_common.plausibility import Implausible, check_steps
 from cabrig_common.vehicle import declare_vehicle, load_vehicle
 
 from .scenarios import SCENARIOS, build
@@ -190,6 +191,12 @@ class RoadRigNode(CabrigNode):
 
     def _on_clock(self, msg) -> None:
         ns = to_ns(msg.clock)
+        try:  # issue 14: the plant cannot be past the samples it was given
+            check_steps(ns - ns % names.DT_NS, 0, max(self.next_k, 0) + self.lookahead)
+        except Implausible as exc:
+            self.diag.count(f"clock_refused.{exc.reason}")
+            self.get_logger().warning(f"/clock refused: {exc}", throttle_duration_sec=1.0)
+            return
         k, rest = divmod(ns, names.DT_NS)
         if rest:
             self.diag.count("clock_off_grid")
