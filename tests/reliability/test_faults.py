@@ -157,7 +157,8 @@ def test_lockstep_mux_survives_bad_states_selects_and_floods(nodes: NodeProcesse
     # NAME@1e308 (before: OverflowError, the mux died), passive@1e10, a 10 kB request
     for text in ("passive@1e308", "passive@1e10", "x" * 10_000):
         mux_rig.select.publish(String(data=text))
-    assert wait_for(lambda: sum("refused" in m for m, _ in mux_rig.diag()) >= 3, 10)
+    assert wait_for(lambda: any(d.get("select_refused") == "3" for _, d in mux_rig.diag()), 10)
+    assert any("passive@1e308" in m and "refused" in m for m, _ in mux_rig.diag())
     assert mux.poll() is None
     assert max(len(m) + sum(len(v) for v in d.values()) for m, d in mux_rig.diag()) < 2000
     # a flood on the active controller's topic: implausible stamps, then NaN for the step

@@ -243,3 +243,10 @@ def test_repair_reports_acknowledged_steps_it_could_not_recover(tmp_path):
     text = str(report)
     assert "lost 208 steps (0.5200 s)" in text and "nothing lost" not in text  # before: "nothing"
     assert "nothing lost" in str(repair(live))
+
+
+def test_select_flood_is_counted_and_reported_once_a_second():
+    m = Mux()
+    for i in range(1000):
+        m.mux.select(f"nope{i}", 0.0)
+    assert m.mux.stats["select_refused"] == 1000 and len(m.reports) == 1

@@ -250,13 +250,14 @@ class DamperMux:
         try:
             name, at = parse_request(text, max_s)
         except ValueError as exc:
-            return self._refuse(text, f"malformed request: {exc}")
+            return self._refuse(text, f"malformed request: {exc}", "malformed")
         if name not in self.latest:
-            return self._refuse(name, f"unknown controller; valid: {', '.join(self.controllers)}")
+            return self._refuse(name, f"unknown controller; valid: {', '.join(self.controllers)}",
+                                "unknown")
         if at is None:
             why = self.not_running(name, now)
             if why:
-                return self._refuse(name, f"not running: {why}")
+                return self._refuse(name, f"not running: {why}", "not_running")
         self.request = (name, at)
         when = "at the next step" if at is None else f"at t = {at * 1e-9:g} s"
         self._report(OK, f"switch to {name} accepted, {when}")
@@ -330,8 +331,12 @@ class DamperMux:
         idle = self.stale_after if self.realtime else self.command_timeout
         return self.pending is None and now - self.last_state_wall > idle
 
-    def _refuse(self, name: str, why: str) -> None:
+    def _refuse(self, name: str, why: str, kind: str = "not_running") -> None:
+        """Count a refused request; report it unless one of the same kind was reported within
+        the last second (a flood of requests costs a counter each)."""
         self.stats["select_refused"] += 1
+        if not self.inputs.refuse("select", kind):
+            return
         self._report(WARN, f"select {echo(name)} refused: {why}; {self.active} stays active",
                      refused=name[:ECHO_CHARS], select_refused=self.stats["select_refused"])
 
