@@ -185,9 +185,11 @@ class DamperMux:
         try:
             if self.realtime:
                 self._check_window(stamp, now)
-            else:  # a step it has seen (at most RECENT_STEPS old) or the next one
-                k = self.last_state_stamp // DT_NS
+            elif stamp > DT_NS:  # a step it has seen (<= RECENT_STEPS old) or the next one;
+                k = self.last_state_stamp // DT_NS  # steps 0 and 1 may start a new run
                 check_steps(stamp, max(0, k - RECENT_STEPS), max(k, 0) + 1)
+            elif stamp not in (0, DT_NS):
+                raise Implausible("off_grid", f"stamp {stamp} ns is not k * {DT_NS} ns")
         except Implausible as exc:
             self.refuse_input(name, exc)
             return False
