@@ -299,3 +299,47 @@ def test_road_rig_ignores_a_clock_far_ahead(nodes: NodeProcesses, ros_domain):
         assert rig.poll() is None
     finally:
         t.close()
+
+
+def test_controller_answers_only_plausible_states(nodes: NodeProcesses, ros_domain):
+    """Lockstep controller: a state far ahead of /clock, one far behind it (mid-run) and a
+    repeat are not answered (before: each was answered, the past one reset the filters, the
+    future one gave a command the mux would latch in realtime)."""
+    t = TestNode("fake_plant_ctl")
+    try:
+        n = t.node
+        clock = n.create_publisher(Clock, names.CLOCK, qos.STREAM)
+        state = n.create_publisher(JointState, names.STATE, qos.STREAM)
+        topic = names.controller_command_topic("lqr_q10")
+        t.collect(JointState, topic, qos.STREAM)
+        ctl = nodes.start("lqr_controller", params={"use_sim_time": True, "preset": "lqr_q10"})
+        v = [0.1, -0.1, 0.2, 0.05, 0.0, 0.0, 0.0, 0.0]
+
+        def send(k_clock, stamp):
+            clock.publish(Clock(clock=msgs.from_ns(k_clock * DT_NS)))
+            time.sleep(0.01)
+            state.publish(msgs.joint_state(names.STATE_NAMES, stamp, [0.0] * 8, v))
+
+        assert wait_for(lambda: state.get_subscription_count() > 0
+                        and n.count_publishers(topic) > 0, 60), nodes.output(ctl)
+        k = 0
+        while not t.messages(topic) and k < 400:  # probe until the match completes
+            send(k, k * DT_NS)
+            k += 1
+            time.sleep(0.05)
+        assert t.messages(topic), nodes.output(ctl)
+        time.sleep(0.3)
+        k += 100
+        for bad in (k * DT_NS + 3600 * NS, 0):  # far ahead; far behind the clock
+            send(k, bad)
+        send(k, k * DT_NS)
+        send(k, k * DT_NS)  # a repeat
+        send(k + 1, (k + 1) * DT_NS)
+        assert wait_for(lambda: msgs.to_ns(t.messages(topic)[-1].header.stamp)
+                        == (k + 1) * DT_NS, 10)
+        time.sleep(0.3)
+        got = [msgs.to_ns(m.header.stamp) for m in t.messages(topic)]
+        assert got[-2:] == [k * DT_NS, (k + 1) * DT_NS] and 0 not in got[1:], got[-5:]
+        assert all(s < 3600 * NS for s in got)
+    finally:
+        t.close()
