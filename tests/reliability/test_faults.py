@@ -343,3 +343,50 @@ def test_controller_answers_only_plausible_states(nodes: NodeProcesses, ros_doma
         assert all(s < 3600 * NS for s in got)
     finally:
         t.close()
+
+
+def test_realtime_plant_refuses_a_future_command(nodes: NodeProcesses, ros_domain):
+    """Realtime plant: a command stamped +3600 s is refused and the dampers go fail-safe once
+    the valid ones stop (before: it passed the stale check and held 2.5 kN for the run)."""
+    t = TestNode("fake_mux_rt")
+    try:
+        n = t.node
+        posts = n.create_publisher(JointState, names.ROAD_POSTS, qos.STREAM_HISTORY)
+        steer = n.create_publisher(JointState, names.STEERING, qos.STREAM_HISTORY)
+        cmd = n.create_publisher(JointState, names.DAMPER_COMMAND, qos.STREAM)
+        t.collect(JointState, names.DAMPER_APPLIED, qos.STREAM)
+        t.collect(DiagnosticArray, names.DIAGNOSTICS, qos.EVENTS)
+        n.create_subscription(JointState, names.STATE, lambda m: None, qos.STREAM)
+        plant = nodes.start("plant_node", params={"mode": "realtime", "hardware_front": "active",
+                                                  "stale_after": 0.05})
+
+        def run(seconds, effort):
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                now = time.time_ns()
+                posts.publish(msgs.joint_state(names.POST_NAMES, now, [0.0] * 4, [0.0] * 4))
+                steer.publish(msgs.joint_state(names.STEERING_NAMES, now, [0.0]))
+                if effort is not None:
+                    cmd.publish(msgs.joint_state(names.CORNERS, now, effort=effort))
+                time.sleep(DT_NS * 1e-9)
+
+        assert wait_for(lambda: (run(0.1, [0.0] * 4), bool(
+            t.messages(names.DAMPER_APPLIED)))[1], 60), nodes.output(plant)[-2000:]
+        run(0.3, [0.0] * 4)
+        cmd.publish(msgs.joint_state(names.CORNERS, time.time_ns() + 3600 * NS,
+                                     effort=[2500.0] * 4))
+        run(0.2, None)  # the road goes on, no more commands
+        mark = len(t.messages(names.DAMPER_APPLIED))
+        run(0.5, None)
+        later = t.messages(names.DAMPER_APPLIED)[mark:]
+        assert later and all(abs(m.effort[0]) < 2000.0 for m in later)
+
+        def plant_diag():
+            return [{kv.key: kv.value for kv in s.values}
+                    for m in t.messages(names.DIAGNOSTICS) for s in m.status
+                    if s.name == "plant_node"]
+        assert wait_for(lambda: any(d.get("rejected_commands.future") == "1"
+                                    for d in plant_diag()), 5)
+        assert any(d.get("failsafe") == "True" for d in plant_diag())
+    finally:
+        t.close()
