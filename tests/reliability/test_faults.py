@@ -37,6 +37,7 @@ BAD_START = [
     ("bag_recorder_node", "topics", "5"),
     ("bag_recorder_node", "flush_after", "1e300"),
     ("skyhook_controller", "c_sky", "1e308"),  # before: accepted
+    ("lqr_controller", "r_scale", "1e9"),
     ("passive_controller", "stamp_window", "0.0"),
     ("modal_skyhook_controller", "c_heave", "1e9"),
     ("road_rig_node", "seed", "abc"),
