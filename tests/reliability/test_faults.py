@@ -49,7 +49,9 @@ BAD_START = [
 @pytest.fixture(scope="module")
 def start_results(tmp_path_factory):
     """Run every BAD_START case, a few processes at a time; (exit code, output) by case."""
-    env = {**os.environ, "ROS_DOMAIN_ID": "231", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    # a domain outside the ros_domain fixture's 1 ... 200 (module scope: one for all cases)
+    domain = str(201 + os.getpid() % 31)
+    env = {**os.environ, "ROS_DOMAIN_ID": domain, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     results, batch = {}, 5
     for i in range(0, len(BAD_START), batch):
         procs = {}
