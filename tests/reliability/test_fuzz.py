@@ -3,7 +3,7 @@
 Properties: the parser refuses with ValueError only and accepts only bounded times; the value
 and stamp checks refuse with Implausible only; the mux, fed any mix of states, commands and
 select requests, never raises, never forwards a non-finite or out-of-range force, forwards
-stamps that never go back, and keeps following the valid lockstep stream.
+and follows the valid lockstep stream again within three steps once the garbage stops.
 """
 
 import math
@@ -146,10 +146,14 @@ def test_mux_under_any_input_mix(events, realtime):
             for name in ("passive", "a"):
                 mux.command(name, k * DT_NS, [float(k)] * 4, "", now)
             k += 1
+    if not realtime:  # then the stream alone: the mux follows it again within three steps
+        now += 2.0
+        for _ in range(5):
+            now += 0.001
+            mux.state(k * DT_NS, now)
+            for name in ("passive", "a"):
+                mux.command(name, k * DT_NS, [float(k)] * 4, "", now)
+            k += 1
+        assert {s for s, _ in out} >= {(k - 2) * DT_NS, (k - 1) * DT_NS}
     for _, e in out:
         assert all(math.isfinite(v) and abs(v) <= 1e6 for v in e)
-    forwarded = [s for s, _ in out]
-    if not realtime:
-        assert forwarded == sorted(forwarded)
-        valid = [s for s in forwarded if s % DT_NS == 0 and s // DT_NS < k]
-        assert len(valid) >= k - 3  # at most the resync after a bad first stamp

@@ -19,10 +19,11 @@ N = crossfade_time / dt steps. A fall-back (the active controller failed, its co
 cross-fades from the last forwarded command, held. No NaN is ever forwarded.
 
 Inputs are checked with `cabrig_common.plausibility` before they count (issue 14): lockstep
-states must be the step after the last (`SequenceGate`: a new run or a late joiner only after
-`RESYNC_S` of silence), commands a step the mux has seen or the next one (at most RECENT_STEPS
-old); realtime stamps within +-stale_after of `stamp_clock`. A refused input is counted by
-reason and reported (at most once a second per input and reason), and moves nothing. Newest
+states must be the step after the last (`SequenceGate`: a new sequence after `RESYNC_S` of
+silence or on three refused consecutive steps), commands a step the mux has seen or the next
+one (at most RECENT_STEPS old); realtime stamps at most stale_after ahead of `stamp_clock` and
+LATE_S behind it. A refused input is counted by reason and reported (at most once a second per
+input and reason), and moves nothing. Newest
 valid wins: an invalid command never displaces a valid one of the same or a newer step, and an
 older valid one never replaces a newer.
 """
@@ -49,6 +50,9 @@ RECENT_STEPS = 40  # lockstep: a controller "runs" if it answered one of the las
 RECENT_NS = RECENT_STEPS * DT_NS
 SHAPES = ("smooth", "linear")
 RESYNC_S = 1.0  # wall s without an accepted state after which a lockstep state may start anew
+# realtime: a stamp may be this far behind the wall clock (a late command still shows its
+# controller alive, as before; the plant's stale check decides whether it is used)
+LATE_S = 1.0
 
 
 def blend_weight(fraction: float, shape: str) -> float:
@@ -176,7 +180,7 @@ class DamperMux:
 
     def _check_window(self, stamp: int, now: float) -> None:
         clock = self._stamp_clock() if self._stamp_clock else round(now * 1e9)
-        check_window(stamp, clock, self.stale_after, self.stale_after)
+        check_window(stamp, clock, max(self.stale_after, LATE_S), self.stale_after)
 
     def admit(self, name: str, stamp: int, now: float) -> bool:
         """Is a command of controller `name` stamped `stamp` plausible now? (Counted; cheap:

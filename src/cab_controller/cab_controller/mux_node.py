@@ -108,8 +108,8 @@ class MuxNode(CabrigNode):
             Param("command_timeout", 0.1, "lockstep: wall s to wait for the active controller's "
                   "command after a state before falling back", in_range(1e-3, 60.0)),
             Param("stale_after", 0.01, "realtime: wall s after which the active controller's "
-                  "newest command is stale (fall back); also the window around the wall clock "
-                  "a state's or command's stamp must lie in", in_range(1e-3, 1.0)),
+                  "newest command is stale (fall back); also how far ahead of the wall clock a "
+                  "state's or command's stamp may be", in_range(1e-3, 1.0)),
         ], on_change=self._changed).values
         initial = fixed["initial"] or controllers[0]
         if initial not in controllers:
