@@ -36,6 +36,7 @@ from cabrig_common.names import DT_NS
 from cabrig_common.plausibility import (
     ECHO_CHARS,
     HORIZON_S,
+    LATE_S,
     MAX_TEXT,
     Implausible,
     InputStats,
@@ -50,9 +51,6 @@ RECENT_STEPS = 40  # lockstep: a controller "runs" if it answered one of the las
 RECENT_NS = RECENT_STEPS * DT_NS
 SHAPES = ("smooth", "linear")
 RESYNC_S = 1.0  # wall s without an accepted state after which a lockstep state may start anew
-# realtime: a stamp may be this far behind the wall clock (a late command still shows its
-# controller alive, as before; the plant's stale check decides whether it is used)
-LATE_S = 1.0
 
 
 def blend_weight(fraction: float, shape: str) -> float:

@@ -31,6 +31,8 @@ NS = 1_000_000_000
 HORIZON_S = 86_400.0  # s of sim time: no lockstep run (nor a scheduled switch) lasts longer
 HORIZON_NS = int(HORIZON_S * NS)
 MAX_LOOKAHEAD_STEPS = 200  # a road sample may be this far ahead of the plant (road rig <= 150)
+LATE_S = 1.0  # realtime: how far behind the wall clock a pass-through node (mux, controllers)
+# still takes a stamp (a late message shows its sender alive; the plant's stale check decides)
 MAX_TEXT = 256  # characters of a text request (select): names are far shorter
 ECHO_CHARS = 64  # at most this much of a refused text is echoed to /diagnostics and logs
 
@@ -196,25 +198,28 @@ class InputStats:
 class ClockGate:
     """A stream judged against the receiver's own clock (the controllers' states).
 
-    Refused: a stamp more than `window_s` ahead of the clock; one more than `window_s` behind it
-    when the clock is sim time (`sim`, lockstep: /clock is published just before the state) or
-    when the stream has been on this clock (realtime); a repeat of the last stamp. A stamp
+    Refused: a stamp more than `window_s` ahead of the clock; one more than `window_s` (sim) or
+    `late_s` (realtime, default max(window_s, LATE_S)) behind it when the clock is sim time
+    (`sim`, lockstep: /clock is published just before the state) or when the stream has been on
+    this clock (realtime); a repeat of the last stamp. A stamp
     before the last one that passes is a new run (`check` returns True: reset the filters).
     """
 
     window_s: float
     sim: bool
+    late_s: float | None = None
     last: int = -1
     _on_clock: bool = False
 
     def check(self, stamp_ns: int, now_ns: int) -> bool:
         window_ns = self.window_s * NS
+        late_s = self.window_s if self.sim else (self.late_s or max(self.window_s, LATE_S))
         if stamp_ns - now_ns > window_ns:
             raise Implausible("future", f"stamp {(stamp_ns - now_ns) * 1e-9:.4g} s ahead of this "
                               f"node's clock (limit {self.window_s:g} s)")
-        if (self.sim or self._on_clock) and now_ns - stamp_ns > window_ns:
+        if (self.sim or self._on_clock) and now_ns - stamp_ns > late_s * NS:
             raise Implausible("stale", f"stamp {(now_ns - stamp_ns) * 1e-9:.4g} s behind this "
-                              f"node's clock (limit {self.window_s:g} s)")
+                              f"node's clock (limit {late_s:g} s)")
         if stamp_ns == self.last:
             raise Implausible("duplicate", f"stamp {stamp_ns} ns again")
         new_run = stamp_ns < self.last
