@@ -87,7 +87,8 @@ class ControllerNode(CabrigNode):
                        one_of(valid), read_only=True),
                  Param("stamp_window", 0.1, "s, a state stamped further ahead of this node's "
                        "clock (sim time with use_sim_time), or behind it in sim time (1 s in "
-                       "real time, once the stream runs on this clock), is not answered", in_range(1e-3, 10.0))]
+                       "real time, once the stream runs on this clock), is not answered",
+                       in_range(1e-3, 10.0))]
         plist += [Param(n, float(self.law.gains[n]), GAINS[family][n].description,
                         lambda v, n=n: self.law.check_gain(n, v)) for n in gain_names]
         self.params = ParamSet(self, plist, self._on_gains)
