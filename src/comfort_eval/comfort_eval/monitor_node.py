@@ -26,10 +26,12 @@ from cabrig_common import names, qos
 from cabrig_common.diagnostics import OK, WARN, Diagnostics
 from cabrig_common.msgs import from_ns, to_ns
 from cabrig_common.node_runner import CabrigNode, main_for
-from cabrig_common.params import Param, ParamSet, positive
+from cabrig_common.params import Param, ParamSet, duration, in_range
+from cabrig_common.plausibility import ClockGate, Implausible
 
 from .iso2631 import comfort_label
 from .metrics_live import LiveComfort
+from .recorder import FUTURE_S
 
 TOPIC_AW = "/cab/comfort/aw"
 TOPIC_AV = "/cab/comfort/av"
@@ -66,10 +68,11 @@ class ComfortMonitorNode(CabrigNode):
             Param("imu_topic", names.IMU_B_PILLAR, "sensor_msgs/Imu topic to evaluate",
                   read_only=True),
             Param("sample_rate_hz", float(names.RATE_HZ),
-                  "IMU sample rate the weighting filters are built for, Hz", positive,
+                  "IMU sample rate the weighting filters are built for, Hz", in_range(1.0, 1e5),
                   read_only=True),
-            Param("window_s", 10.0, "length of the recent window, s", positive, read_only=True),
-            Param("period_s", 1.0, "publication period in IMU time, s", positive),
+            Param("window_s", 10.0, "length of the recent window, s", duration(3600.0, 1e-3),
+                  read_only=True),
+            Param("period_s", 1.0, "publication period in IMU time, s", duration(3600.0, 1e-3)),
         ])
         p = self.params.values
         self.fs = p["sample_rate_hz"]
@@ -81,6 +84,8 @@ class ComfortMonitorNode(CabrigNode):
         self.pub_av_win = self.create_publisher(Float64, TOPIC_AV_WINDOW, qos.EVENTS)
         self.create_subscription(Imu, p["imu_topic"], self._on_imu, IMU_QOS)
         self.last_ns = None
+        # issue 14: a stamp far ahead of the node's clock would make every later sample "old"
+        self._gate = ClockGate(FUTURE_S, bool(self.get_parameter("use_sim_time").value))
         self.next_pub_ns = None
         self.frame_id = ""
         self.diag.status(OK, f"waiting for {p['imu_topic']}")
@@ -93,6 +98,13 @@ class ComfortMonitorNode(CabrigNode):
             self.diag.count("rejected_nan")
             self.diag.problem(WARN, f"NaN/inf acceleration at {t * 1e-9:.4f} s ignored")
             return
+        try:
+            self._gate.check(t, self.get_clock().now().nanoseconds)
+        except Implausible as exc:
+            self.diag.count(f"rejected_stamp.{exc.reason}")
+            if exc.reason != "duplicate":
+                self.diag.problem(WARN, f"implausible IMU stamp ({exc}); sample ignored")
+                return
         if self.last_ns is not None and t <= self.last_ns:
             self.diag.count("rejected_stamp")
             self.diag.problem(WARN, f"stamp {t * 1e-9:.4f} s not after {self.last_ns * 1e-9:.4f}"

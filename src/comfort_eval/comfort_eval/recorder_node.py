@@ -26,10 +26,10 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from cabrig_common import names, qos
 from cabrig_common.diagnostics import WARN, Diagnostics
 from cabrig_common.node_runner import CabrigNode, main_for
-from cabrig_common.params import ConfigError, Param, ParamSet, non_negative, one_of, positive
+from cabrig_common.params import ConfigError, Param, ParamSet, duration, integer, one_of
 
-from .bagio import BagError, BagWriter, qos_dict, typestore
-from .recorder import LOG_TIME_MODES, Recording
+from .bagio import BagError, BagWriter, ProgressFile, qos_dict, typestore
+from .recorder import FUTURE_S, LOG_TIME_MODES, Recording
 
 HELP = """\
 bag_recorder_node: record the cabrig topics into a rosbag2 bag (MCAP storage).
@@ -113,7 +113,8 @@ class BagRecorderNode(CabrigNode):
                     read_only=True,
                 ),
                 Param(
-                    "depth", 1000, "subscription history depth (messages)", positive, read_only=True
+                    "depth", 1000, "subscription history depth (messages)", integer(1, 100_000),
+                    read_only=True,
                 ),
                 Param(
                     "log_time",
@@ -122,12 +123,15 @@ class BagRecorderNode(CabrigNode):
                     one_of(LOG_TIME_MODES),
                     read_only=True,
                 ),
-                Param("progress_every", 4, "publish progress every N stored states", positive),
+                Param(
+                    "progress_every", 4, "publish progress every N stored states",
+                    integer(1, 10_000),
+                ),
                 Param(
                     "flush_after",
                     FLUSH_AFTER,
                     "flush an open chunk older than this (s wall)",
-                    non_negative,
+                    duration(60.0),
                 ),
             ],
         )
@@ -156,8 +160,10 @@ class BagRecorderNode(CabrigNode):
         bag = p["bag"] or f"bags/rosbag2_{datetime.now(UTC):%Y_%m_%d-%H_%M_%S}"
         try:
             writer = BagWriter(bag, custom_data={"recorder": "cabrig bag_recorder_node"})
-        except BagError as exc:
-            raise ConfigError(str(exc)) from None
+        except (BagError, OSError) as exc:
+            raise ConfigError(f"bag {bag!r}: {exc}") from None
+        # every acknowledged progress also goes beside the bag: `comfort_eval repair` compares
+        self._progress_file = ProgressFile(writer.path)
         clock = self.get_clock()
         self.recording = Recording(
             writer, lambda: clock.now().nanoseconds, p["log_time"], names.STATE, PLANT_STEP_TOPICS
@@ -352,6 +358,7 @@ class BagRecorderNode(CabrigNode):
             return
         msg = ClockMsg()
         msg.clock.sec, msg.clock.nanosec = divmod(progress, 1_000_000_000)
+        self._progress_file.write(progress)  # before the plant may rely on it
         self.progress_pub.publish(msg)
         self._published_ns = progress
 
@@ -373,6 +380,12 @@ class BagRecorderNode(CabrigNode):
         for topic, s in rec.stats.items():
             d.set(f"messages {topic}", s.messages)
         d.set("messages", rec.messages)
+        for topic, n in rec.implausible.items():
+            if d.values.get(f"implausible_stamps {topic}") != n:
+                if f"implausible_stamps {topic}" not in d.values:
+                    d.problem(WARN, f"{topic}: stamps more than {FUTURE_S:g} s ahead of the "
+                              "clock logged at receive time, not counted as progress")
+                d.set(f"implausible_stamps {topic}", n)
         d.set("bytes", rec.bytes)
         d.set("topics", len(rec.stats))
         if rec.progress_ns is not None:
@@ -386,6 +399,7 @@ class BagRecorderNode(CabrigNode):
             return
         self._closed = True
         self.recording.close()
+        self._progress_file.close()
         print(self.recording.summary(), flush=True)
 
 

@@ -20,7 +20,8 @@ from cabrig_common import diagnostics as dg
 from cabrig_common import names, qos
 from cabrig_common.msgs import joint_state, to_ns
 from cabrig_common.node_runner import CabrigNode, main_for
-from cabrig_common.params import ConfigError, Param, ParamSet, in_range, non_negative, one_of
+from cabrig_common.params import ConfigError, Param, ParamSet, in_range, one_of
+from cabrig_common.plausibility import Implausible, check_steps
 from cabrig_common.vehicle import declare_vehicle, load_vehicle
 
 from .scenarios import SCENARIOS, build
@@ -65,8 +66,9 @@ def _base_params():
     return [
         Param("scenario", "less", "scenario name", one_of(tuple(SCENARIOS)), True),
         Param("seed", 0, "random seed (integer >= 0)", _seed_check, True),
-        Param("speed", 0.0, "m/s, driving speed; 0 = the scenario default", non_negative, True),
-        Param("road_length", 1000.0, "m, road length", None, True),
+        Param("speed", 0.0, "m/s, driving speed; 0 = the scenario default", in_range(0.0, 100.0),
+              True),
+        Param("road_length", 1000.0, "m, road length", in_range(1.0, 1e5), True),
         Param("mode", "lockstep", "lockstep or realtime", one_of(("lockstep", "realtime")), True),
         Param("lookahead_steps", 40, "lockstep: samples published ahead of /clock",
               in_range(1, 150), True),
@@ -189,6 +191,12 @@ class RoadRigNode(CabrigNode):
 
     def _on_clock(self, msg) -> None:
         ns = to_ns(msg.clock)
+        try:  # issue 14: the plant cannot be past the samples it was given
+            check_steps(ns - ns % names.DT_NS, 0, max(self.next_k, 0) + self.lookahead)
+        except Implausible as exc:
+            self.diag.count(f"clock_refused.{exc.reason}")
+            self.get_logger().warning(f"/clock refused: {exc}", throttle_duration_sec=1.0)
+            return
         k, rest = divmod(ns, names.DT_NS)
         if rest:
             self.diag.count("clock_off_grid")
