@@ -62,7 +62,7 @@ class TruckBatch:
 
     @property
     def state(self) -> np.ndarray:
-        """(N, 23) states (layout in cab_plant.linear), a copy."""
+        """(N, 33) states (layout in cab_plant.kinematics and linear), a copy."""
         return self._core.x.copy()
 
     def reset(self) -> None:

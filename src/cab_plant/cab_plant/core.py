@@ -20,7 +20,7 @@ from cabrig_common.names import DT  # s, the output step (2.5 ms)
 
 
 class Core:
-    """State x (N, 23) of N variants; see cab_plant.linear for the layout. The per-step work
+    """State x (N, 33) of N variants; see cab_plant.linear for the layout. The per-step work
     runs in cab_plant.kernel."""
 
     def __init__(self, params: list[TruckParams], hardware_front: str, hardware_rear: str,
