@@ -10,8 +10,8 @@ NUMBA_CACHE_DIR). Arrays (N variants, 4 corners fl fr rl rr):
   S     (N, 4, 3) hardware state per corner: valve damping c, actuator force, last command
   TX/TF (N, 4, L) passive curve per corner (v, f; extended by damper_curve), TN (N, 4) lengths
   stop  (N, 4) end stops per variant: clearance, k_stop, progression, c_stop
-  z     (N, NZ) [x (23), road at the substep's start (9), at its end (9), corner forces (4)]
-  TT    (NT, 2, NZ, 23) step matrices (normal, near a stop), Srel (NS, 23, 8) [stroke, rel_v],
+  z     (N, NZ) [x (NX = 33), road at the substep's start (9), at its end (9), corner forces (4)]
+  TT    (NT, 2, NZ, NX) step matrices (normal, near a stop), Srel (NS, NX, 8) [stroke, rel_v],
   Y     (NY, 36, NOUT_Y) sensor outputs of [x, road, force beyond the linear part]; NT, NS, NY
         are 1 (shared by all variants) or N.
 """
@@ -164,7 +164,7 @@ def _step_variant(i, z, T2, srel, kinds, P, S, TX, TF, TN, stop, cmd, r0, r1, fa
     """Variant i from t to t + dt (z = its row, T2 its two step matrices; road linearly
     interpolated between r0 and r1): substeps substeps, or stop_substeps with the end stops
     when a stop can be reached within the step (|stroke| + 2 dt |rel_v| >= clearance at a
-    corner). sv (8,), x1 (23,): work buffers. Returns whether it was near a stop."""
+    corner). sv (8,), x1 (NX,): work buffers. Returns whether it was near a stop."""
     _matvec(z, srel, sv)
     near = False
     for c in range(4):
@@ -230,7 +230,7 @@ def step_parallel(z, TT, Srel, kinds, P, S, TX, TF, TN, stop, cmd, r0, r1, fails
 def run(z, TT, Srel, kinds, P, S, TX, TF, TN, stop, cmds, roads, failsafe, substeps,
         stop_substeps, dt, X, SS):
     """Variant 0 for K steps (cmds (K, 4), roads (K + 1, 9), failsafe (K,)), recording the
-    state X (K + 1, 23) and hardware state SS (K + 1, 4, 3) at every instant, the first now.
+    state X (K + 1, NX) and hardware state SS (K + 1, 4, 3) at every instant, the first now.
     Returns the number of steps near a stop."""
     X[0] = z[0, :NX]
     SS[0] = S[0]
@@ -314,7 +314,7 @@ def _outputs_block(b, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
 
 @njit(cache=True)
 def outputs(X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
-    """Sensor values of each row (a variant, or an instant of one variant): X (R, 23) states,
+    """Sensor values of each row (a variant, or an instant of one variant): X (R, NX) states,
     U (R, 9) road, S (R, 4, 3) hardware states, FS (R,) fail-safe flags -> out (R, NOUT).
     Parameter rows are per row when there are R of them, else the first."""
     for b in range((X.shape[0] + BLOCK - 1) // BLOCK):
