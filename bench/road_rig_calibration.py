@@ -21,20 +21,14 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from comfort_eval.stats import mean_ci, pm
-from comfort_eval.study.offline import run_case
+from comfort_eval.study.offline import at_least_one, run_case
+from comfort_eval.study.plan import hardware
 from comfort_eval.study.thesis import THESIS
 from road_rig.scenarios import ROAD_LEVEL, build
 
 FITTED = ("skyhook_active_c10", "skyhook_active_c20", "skyhook_active_c50",
           "skyhook_active_c100")
 ROADS = ("less", "badly")
-
-
-def hardware(preset: str) -> str:
-    """The thesis's ideal hardware of a preset (Section 6.1), passive for the benchmark."""
-    if preset == "passive":
-        return "passive"
-    return "semi_active_ideal" if "semi" in preset else "active_ideal"
 
 
 def _one(job):
@@ -54,10 +48,10 @@ def mean_pm(x) -> str:
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=4, help="road seeds per case (default 4)")
-    ap.add_argument("--iterations", type=int, default=6, help="fit iterations (default 6)")
+    ap.add_argument("--seeds", type=at_least_one, default=4, help="road seeds per case (default 4)")
+    ap.add_argument("--iterations", type=at_least_one, default=6, help="fit iterations (default 6)")
     ap.add_argument("--duration", type=float, default=20.0, help="s per run (default 20)")
-    ap.add_argument("--jobs", type=int, default=2, help="processes (default 2)")
+    ap.add_argument("--jobs", type=at_least_one, default=2, help="processes (default 2)")
     args = ap.parse_args()
     seeds = range(1, args.seeds + 1)
     gd = dict(ROAD_LEVEL)

@@ -17,11 +17,11 @@ import numpy as np
 
 from cabrig_common.vehicle import load_vehicle
 from comfort_eval.stats import mean_ci, pm
-from comfort_eval.study.offline import run_case
+from comfort_eval.study.offline import at_least_one, run_case
+from comfort_eval.study.plan import hardware
 from road_rig.scenarios import ROAD_LEVEL, build
 
-PRESETS = {"skyhook_active_c20": "active_ideal", "skyhook_semi_c5": "semi_active_ideal",
-           "lqr_q10": "active_ideal"}
+PRESETS = ("skyhook_active_c20", "skyhook_semi_c5", "lqr_q10")   # on the study's hardware
 ROADS = ("less", "badly")
 BUSHINGS = ("cab.k_x_front", "cab.k_y_front", "cab.k_y_rear")
 
@@ -51,13 +51,13 @@ def _one(job):
     name, preset, road, seed, overrides, level = job
     v = {**load_vehicle(), **overrides}
     sc = build(road, seed=seed, gd0=ROAD_LEVEL[road] * level)
-    return job[:4], run_case(preset, sc, PRESETS.get(preset, "passive"), 20.0, v).av
+    return job[:4], run_case(preset, sc, hardware(preset), 20.0, v).av
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=4, help="road seeds per case (default 4)")
-    ap.add_argument("--jobs", type=int, default=2, help="processes (default 2)")
+    ap.add_argument("--seeds", type=at_least_one, default=4, help="road seeds per case (default 4)")
+    ap.add_argument("--jobs", type=at_least_one, default=2, help="processes (default 2)")
     args = ap.parse_args()
     seeds = range(1, args.seeds + 1)
     table = variants(load_vehicle())

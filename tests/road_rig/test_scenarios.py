@@ -144,3 +144,16 @@ def test_sweep_frequency_amplitude_and_patterns():
 def test_less_and_badly_are_iso_classes():
     assert build("less").road_class == scenarios.ROAD_MAPPING["less"]
     assert build("badly").road_class == scenarios.ROAD_MAPPING["badly"]
+
+
+def test_road_level_option_scales_the_road_and_refuses_implausible_levels():
+    """gd0 sets Gd(n0): four times the level doubles the heights (same seed, same phases);
+    0 is the default (less: its calibrated ROAD_LEVEL); NaN, negative and 1e308 are refused."""
+    t = np.arange(0.0, 5.0, 0.0025)
+    base = build("iso_C", seed=2).posts(t)[0]
+    four = build("iso_C", seed=2, gd0=4 * 256e-6).posts(t)[0]
+    np.testing.assert_allclose(four, 2.0 * base, rtol=1e-9, atol=1e-12)
+    assert build("less").gd0 == scenarios.ROAD_LEVEL["less"]
+    for bad in (float("nan"), -1.0, 1e308):
+        with pytest.raises(ValueError, match="gd0"):
+            build("less", gd0=bad)

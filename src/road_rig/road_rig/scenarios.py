@@ -51,6 +51,12 @@ def finite(v):
     return None if _finite(v) else f"must be a finite number, got {v!r}"
 
 
+def road_level(v):
+    """Gd(n0): 0 (the class default) or a level up to 1 m^3 (class H's limit is 0.13 m^3)."""
+    return None if _finite(v) and 0 <= v <= 1.0 else (
+        f"must be 0 (default) or a Gd(n0) in (0, 1] m^3, got {v!r}")
+
+
 def one_of(*choices):
     def check(v):
         return None if v in choices else f"unknown value {v!r}; valid: {', '.join(choices)}"
@@ -80,7 +86,7 @@ COMMON = (
 )
 RANDOM = (
     Option("gd0", 0.0, "m^3, displacement PSD Gd(n0) at n0 = 0.1 cycles/m; 0 = the class's "
-           "geometric mean (for less/badly: the calibrated level, ROAD_LEVEL)", non_negative),
+           "geometric mean (for less/badly: the calibrated level, ROAD_LEVEL)", road_level),
     Option("coherence", "isotropic", "left/right coherency model: "
            + ", ".join(coherence.MODELS), one_of(*coherence.MODELS)),
     Option("n_min", iso8608.N_MIN, "cycles/m, lower edge of the synthesised band", positive),

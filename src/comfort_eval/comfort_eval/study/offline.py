@@ -8,6 +8,7 @@ sensitivity table (bench/sensitivity.py). It evaluates the whole run from t = 0,
 the mux; it is not the node graph's twin to the last digit.
 """
 
+import argparse
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,9 +17,8 @@ from cab_controller.laws import make_law
 from cab_plant.truck import RoadInput, TruckModel
 from cabrig_common.names import DT
 from cabrig_common.vehicle import load_vehicle
-from comfort_eval.iso2631 import combined, weight
-
-AXIS_WEIGHTING = {"x": "d", "y": "d", "z": "k"}
+from comfort_eval.iso2631 import AXIS_WEIGHTING, combined, weight
+from comfort_eval.metrics import AXES
 
 
 @dataclass(frozen=True)
@@ -34,6 +34,8 @@ def run_case(preset: str, scenario, hardware: str, duration: float, vehicle: dic
              configuration: str = "rig") -> CaseResult:
     """Run `preset` (cab_controller.presets) on `hardware` over the built road_rig `scenario`
     for `duration` s; vehicle: flat vehicle dict (default: the packaged one)."""
+    if not (np.isfinite(duration) and DT <= duration <= 3600.0):
+        raise ValueError(f"duration = {duration!r} s must be between {DT} and 3600")
     vehicle = load_vehicle() if vehicle is None else vehicle
     truck = TruckModel(vehicle, hardware, speed=scenario.speed, configuration=configuration)
     law = make_law(preset, vehicle)
@@ -53,6 +55,17 @@ def run_case(preset: str, scenario, hardware: str, duration: float, vehicle: dic
             truck.step(law.command(s.upper_v, s.lower_v), roads[k], roads[k + 1])
     fs = 1.0 / DT
     aw = {a: float(np.sqrt(np.mean(weight(acc[:, i], fs, AXIS_WEIGHTING[a]) ** 2)))
-          for i, a in enumerate("xyz")}
+          for i, a in enumerate(AXES)}
     return CaseResult(combined(aw), aw, float(force[t >= 1.0].max(initial=0.0)),
                       float(stop.max()), float(np.count_nonzero(stop > 0) * DT))
+
+
+def at_least_one(text: str) -> int:
+    """argparse type of the offline study scripts' counts (seeds, jobs): an integer >= 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"need an integer >= 1, got {text!r}")
+    return n
