@@ -273,7 +273,9 @@ def test_sigkilled_node_segments_are_cleaned_live_ones_stay(nodes):
     kept = _shm_files_locked_by(survivor.pid)
     victim.send_signal(signal.SIGKILL)
     victim.wait(10)
-    assert all(f.exists() for f in left)  # what a SIGKILL leaves behind
+    # what a SIGKILL leaves behind; another live participant of Fast DDS may reclaim some of
+    # it first (seen once in a clean-clone run), so only what is left is checked below
+    left = {f for f in left if f.exists()}
     dds.clean_shm()
     assert not any(f.exists() or Path(str(f)[:-3]).exists() for f in left)
     assert all(f.exists() for f in kept) and survivor.poll() is None
