@@ -8,7 +8,7 @@ Predicted, untouched by the fit: the maximum forces of every other thesis subcas
 5.6, 5.8, 5.10) and the comfort changes of all of them against passive (Tables 5.1, 5.3, 5.5,
 5.7, 5.9), each a mean over the seeds with its 95 % interval.
 
-Runs the truck model offline (comfort_eval.study.offline: the lockstep protocol in process),
+Runs the truck model offline (cabrig_study.offline: the lockstep protocol in process),
 on both cores. Prints markdown tables (docs/road_rig.md). Rerun after the truck model or the
 vehicle description change, and set road_rig.scenarios.ROAD_LEVEL to the fitted values.
 Usage: python bench/road_rig_calibration.py [--seeds N] [--iterations N] [--jobs N]
@@ -20,10 +20,10 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from cabrig_study.offline import at_least_one, run_case
+from cabrig_study.plan import hardware
+from cabrig_study.thesis import THESIS
 from comfort_eval.stats import mean_ci, pm
-from comfort_eval.study.offline import at_least_one, run_case
-from comfort_eval.study.plan import hardware
-from comfort_eval.study.thesis import THESIS
 from road_rig.scenarios import ROAD_LEVEL, build
 
 FITTED = ("skyhook_active_c10", "skyhook_active_c20", "skyhook_active_c50",

@@ -4,7 +4,7 @@ For each variant of the vehicle description or road (the frame's pitch centre, h
 bushings and links, the cab stabiliser, the frame modes, the road level), the change of av
 against passive on the same road and seed (mean and 95 % t-interval over the seeds) of the best
 subcase of the thesis's active skyhook, semi-active skyhook and LQR, on the thesis's ideal
-hardware, on the less and badly maintained roads. Offline (comfort_eval.study.offline), on both
+hardware, on the less and badly maintained roads. Offline (cabrig_study.offline), on both
 cores; prints the markdown table of docs/study.md.
 Usage: python bench/sensitivity.py [--seeds N] [--jobs N]
 """
@@ -16,9 +16,9 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from cabrig_common.vehicle import load_vehicle
+from cabrig_study.offline import at_least_one, run_case
+from cabrig_study.plan import hardware
 from comfort_eval.stats import mean_ci, pm
-from comfort_eval.study.offline import at_least_one, run_case
-from comfort_eval.study.plan import hardware
 from road_rig.scenarios import ROAD_LEVEL, build
 
 PRESETS = ("skyhook_active_c20", "skyhook_semi_c5", "lqr_q10")   # on the study's hardware

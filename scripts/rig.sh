@@ -92,7 +92,7 @@ done
 # shellcheck source=scripts/env.sh
 source "$(dirname "${BASH_SOURCE[0]}")/env.sh" || exit 1
 cabrig_clean_shm  # stale Fast DDS shared memory of killed runs (live processes' stays)
-SETTINGS=$(python -m comfort_eval.study.rigargs "${CHECK_ARGS[@]}") || exit 2
+SETTINGS=$(python -m cabrig_study.rigargs "${CHECK_ARGS[@]}") || exit 2
 eval "$SETTINGS"
 [ -n "$TIMEOUT" ] || TIMEOUT=$(python -c "print(120 + 20 * $DURATION)")
 

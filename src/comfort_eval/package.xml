@@ -9,14 +9,10 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>cabrig_common</exec_depend>
-  <exec_depend>cab_controller</exec_depend>
-  <exec_depend>cab_plant</exec_depend>
-  <exec_depend>road_rig</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

@@ -27,7 +27,6 @@ setup(
             "bag_recorder_node = comfort_eval.recorder_node:main",
             "comfort_monitor_node = comfort_eval.monitor_node:main",
             "comfort_eval = comfort_eval.cli:main",
-            "cabrig_study = comfort_eval.study.cli:main",
         ],
     },
 )

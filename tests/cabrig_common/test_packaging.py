@@ -14,8 +14,10 @@ SRC = Path(__file__).resolve().parents[2] / "src"
 PACKAGES = sorted(p.name for p in SRC.iterdir() if (p / "package.xml").exists())
 
 
-def test_the_five_packages_are_there():
-    assert PACKAGES == ["cab_controller", "cab_plant", "cabrig_common", "comfort_eval", "road_rig"]
+def test_the_six_packages_are_there():
+    assert PACKAGES == [
+        "cab_controller", "cab_plant", "cabrig_common", "cabrig_study", "comfort_eval", "road_rig",
+    ]
 
 
 @pytest.mark.parametrize("pkg", PACKAGES)
@@ -35,7 +37,8 @@ def test_every_console_script_resolves_to_a_callable():
     names = {e.name for e in scripts}
     for exe in ("plant_node", "road_rig_node", "road_export", "passive_controller",
                 "skyhook_controller", "modal_skyhook_controller", "lqr_controller", "damper_mux",
-                "controller_select", "bag_recorder_node", "comfort_monitor_node", "comfort_eval"):
+                "controller_select", "bag_recorder_node", "comfort_monitor_node", "comfort_eval",
+                "cabrig_study"):
         assert exe in names
     for e in scripts:
         assert callable(e.load()), e.name

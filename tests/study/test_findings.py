@@ -3,10 +3,10 @@ the same check flips with the numbers, and an interval across the criterion is i
 
 import pytest
 
-from comfort_eval.study import findings as F
-from comfort_eval.study.plan import default_study, full_study, hardware, is_random, seed_list
-from comfort_eval.study.results import cases
-from comfort_eval.study.thesis import BEST_OF_FAMILY, THESIS
+from cabrig_study import findings as F
+from cabrig_study.plan import default_study, full_study, hardware, is_random, seed_list
+from cabrig_study.results import cases
+from cabrig_study.thesis import BEST_OF_FAMILY, THESIS
 
 SEED_EFFECT = (-1.0, -0.5, 0.5, 1.0)  # per-seed offset of every preset's change (a rough seed)
 

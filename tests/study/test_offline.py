@@ -1,4 +1,4 @@
-"""comfort_eval.study.offline against an independent path: the open-loop run() kernel."""
+"""cabrig_study.offline against an independent path: the open-loop run() kernel."""
 
 import numpy as np
 import pytest
@@ -6,8 +6,8 @@ import pytest
 from cab_plant.truck import TruckModel
 from cabrig_common.names import DT
 from cabrig_common.vehicle import load_vehicle
+from cabrig_study.offline import run_case
 from comfort_eval.iso2631 import combined, weight
-from comfort_eval.study.offline import run_case
 from road_rig.scenarios import build
 
 

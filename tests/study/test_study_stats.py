@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from cabrig_common import names as N
+from cabrig_study import cli, plan
+from cabrig_study.report import comfort_table, write_report
+from cabrig_study.results import cases, evaluate_study
 from comfort_eval.stats import mean_ci, paired_change
-from comfort_eval.study import cli, plan
-from comfort_eval.study.report import comfort_table, write_report
-from comfort_eval.study.results import cases, evaluate_study
 from comfort_eval.synthetic import write_bag
 
 FS = 200.0

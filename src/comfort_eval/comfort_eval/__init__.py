@@ -1,1 +1,1 @@
-"""cabrig comfort_eval: ISO 2631-1 evaluation, bag recording and reading, the study."""
+"""cabrig comfort_eval: ISO 2631-1 evaluation, bag recording and reading."""

@@ -1,6 +1,6 @@
 """rig_monitor: prints the sim time a run has reached, from the plant's /diagnostics (1 Hz).
 
-Started by scripts/rig.sh as `python -m comfort_eval.study.monitor --ros-args -p duration:=20`;
+Started by scripts/rig.sh as `python -m cabrig_study.monitor --ros-args -p duration:=20`;
 prints `rig.sh: t = 5.00 / 20 s sim (2.9x real time), 4 s wall` once a second while the plant
 reports progress. Cheap: it only takes the nodes' 1 Hz diagnostics.
 """
@@ -15,7 +15,7 @@ from cabrig_common.params import Param, ParamSet, non_negative
 
 HELP = """rig_monitor: print a run's progress (sim time reached) from the plant's /diagnostics.
 
-usage: python -m comfort_eval.study.monitor [--ros-args -p duration:=S -p plant:=plant_node]
+usage: python -m cabrig_study.monitor [--ros-args -p duration:=S -p plant:=plant_node]
   duration  s of sim time the run lasts (shown as the target; 0 = unknown)
   plant     node name of the plant (default plant_node)"""
 

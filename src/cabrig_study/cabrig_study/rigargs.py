@@ -1,6 +1,6 @@
 """Validates the options of scripts/rig.sh before anything starts; prints them as shell code.
 
-`python -m comfort_eval.study.rigargs --scenario S --controller NAME ... --bag DIR` checks every
+`python -m cabrig_study.rigargs --scenario S --controller NAME ... --bag DIR` checks every
 option against the real packages (controller presets of cab_controller, scenarios of road_rig)
 and prints `NAME=value` lines (shell-quoted) for rig.sh to `eval`. On a bad option it prints
 `rig.sh: error: ...` and exits 2, so rig.sh stops before it starts a node.

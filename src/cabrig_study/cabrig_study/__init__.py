@@ -1,0 +1,1 @@
+"""cabrig_study: the thesis study, its graph launcher and runner, and the offline twin."""
