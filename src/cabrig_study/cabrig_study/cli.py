@@ -1,6 +1,7 @@
 """cabrig_study (./run.sh): the comparison study with the thesis, through the real node graph.
 
-Runs every run of the study with scripts/rig.sh (lockstep, two at a time by default) into
+Runs every run of the study through the graph launcher (cabrig_study.launch, as
+scripts/rig.sh does; lockstep, two at a time by default) into
 `<out>/<study>/<scenario>__<preset>__s<seed>/`, evaluates the bags with comfort_eval.evaluate
 and writes `<out>/<study>/report/` (report.md, results.json, PNG plots).
 """
@@ -18,7 +19,7 @@ from road_rig.scenarios import ROAD_MAPPING
 from . import plan
 from .report import comfort_table, write_report
 from .results import evaluate_study
-from .runner import repo_root, run_all
+from .runner import run_all
 
 DESCRIPTION = __doc__.split("\n\n")[0]
 EPILOG = """studies:
@@ -55,7 +56,8 @@ def parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--full", action="store_true", help="the thesis's whole matrix (Cases 1-6)")
     p.add_argument("--name", help="study name = directory under --out (default: default/full)")
-    p.add_argument("--out", type=Path, help="where studies go (default: <repo>/bags)")
+    p.add_argument("--out", type=Path, default=Path("bags"),
+                   help="where studies go (default: ./bags; ./run.sh runs in the checkout)")
     p.add_argument("--jobs", type=int, default=2, help="runs at a time (default 2)")
     p.add_argument("--seed", type=int, default=None,
                    help="first road seed (default 1); the deterministic scenarios use it")
@@ -112,7 +114,7 @@ def main(argv=None) -> int:
         print(f"cabrig_study: error: {exc}", file=sys.stderr)
         return 2
     name = a.name or ("full" if a.full else "default")
-    study_dir = (a.out or repo_root() / "bags") / name
+    study_dir = a.out / name
     study_dir.mkdir(parents=True, exist_ok=True)
     sim_s = sum(r.duration_s for r in runs)
     print(f"study {name}: {len(runs)} runs, {sim_s:g} s of simulated road, {a.jobs} at a time, "

@@ -1,0 +1,67 @@
+"""The node processes of one graph run: which executables, in which order, with which ROS
+arguments (docs/study.md has the table). Pure: no process is started here."""
+
+from dataclasses import dataclass
+
+from .options import RunSpec
+
+
+@dataclass(frozen=True)
+class NodeCommand:
+    label: str          # log file name and the name in messages (a controller: its preset)
+    package: str
+    executable: str
+    ros_args: tuple[str, ...]
+
+    def argv(self, use_ros2: bool) -> list[str]:
+        """The command line: `ros2 run <pkg> <exe> ...` or the console script."""
+        head = ["ros2", "run", self.package, self.executable] if use_ros2 else [self.executable]
+        return [*head, "--ros-args", *self.ros_args]
+
+
+def _p(name: str, value) -> tuple[str, str]:
+    return "-p", f"{name}:={value}"
+
+
+def _ros_list(items) -> str:
+    """['a', 'b'] as a ROS string-array literal."""
+    return "[" + ", ".join(f"'{x}'" for x in items) + "]"
+
+
+def commands(spec: RunSpec) -> list[NodeCommand]:
+    """Start order: the recorder and the mux before the plant steps; the plant last (it waits
+    for the recorder's progress and a damper command publisher, then for the road samples)."""
+    mode = "realtime" if spec.realtime else "lockstep"
+    common = (*_p("mode", mode), *_p("use_sim_time", str(not spec.realtime).lower()))
+    if spec.params_file:
+        common += ("--params-file", str(spec.params_file))
+    mux = (*_p("controllers", _ros_list(spec.controllers)), *_p("initial", spec.select),
+           *_p("fallback", spec.fallback))
+    road = _p("scenario", spec.scenario)
+    # Step 0 waits until every controller, the mux and the recorder subscribe to the state.
+    plant = (*_p("duration", f"{spec.duration:g}"), *_p("hardware_front", spec.hw_front),
+             *_p("hardware_rear", spec.hw_rear), *_p("configuration", spec.configuration),
+             *_p("state_subscribers", len(spec.controllers) + 2))
+    if spec.seed is not None:
+        road += _p("seed", spec.seed)
+    if spec.speed is not None:
+        road += _p("speed", f"{spec.speed:g}")
+        plant += _p("speed", f"{spec.speed:g}")
+    if not spec.realtime:
+        plant += _p("step_timeout", f"{spec.step_timeout:g}")
+        mux += _p("command_timeout", f"{spec.step_timeout / 2:g}")
+    plant += _p("wait_for_recorder", str(not spec.realtime).lower())
+    out = [NodeCommand("recorder", "comfort_eval", "bag_recorder_node",
+                       (*common, *_p("bag", spec.bag))),
+           NodeCommand("damper_mux", "cab_controller", "damper_mux", (*common, *mux))]
+    for name, exe in zip(spec.controllers, spec.executables, strict=True):
+        out.append(NodeCommand(name, "cab_controller", exe,
+                               (*common, "-r", f"__node:={name}", *_p("preset", name))))
+    out.append(NodeCommand("road_rig", "road_rig", "road_rig_node", (*common, *road)))
+    if spec.schedule:
+        schedule = [f"{t:g}:{n}" for t, n in spec.schedule]
+        out.append(NodeCommand("controller_select", "cab_controller", "controller_select",
+                               (*common, *_p("schedule", _ros_list(schedule)),
+                                *_p("subscribers", 2))))   # mux + recorder
+    out.append(NodeCommand("plant", "cab_plant", "plant_node", (*common, *plant)))
+    return out

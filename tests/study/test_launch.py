@@ -1,0 +1,136 @@
+"""cabrig_study.launch without a node graph: options -> RunSpec, the node command lines, and
+process stopping on real (non-ROS) processes."""
+
+import io
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+
+import pytest
+
+from cabrig_study.launch import processes
+from cabrig_study.launch.nodes import NodeCommand, commands
+from cabrig_study.launch.options import HelpRequested, RigArgError, parse, split
+
+
+def _spec(tmp_path, *extra):
+    return parse(["--scenario", "less", "--controller", "skyhook_semi_c5", "--controller",
+                  "passive", "--bag", str(tmp_path / "b"), *extra])
+
+
+def test_defaults_follow_the_scenario_and_the_controllers(tmp_path):
+    s = _spec(tmp_path)
+    assert (s.duration, s.select, s.fallback) == (20.0, "skyhook_semi_c5", "passive")
+    assert (s.hw_front, s.hw_rear, s.configuration) == ("semi_active", "semi_active", "rig")
+    assert s.timeout == 120 + 20 * 20 and s.step_timeout == 5 and not s.realtime
+    assert s.executables == ("skyhook_controller", "passive_controller")
+    lc = parse(["--scenario", "lane_change_1s", "--controller", "lqr_q10",
+                "--bag", str(tmp_path / "c")])
+    assert (lc.duration, lc.configuration, lc.hw_front) == (10.0, "driving", "active")
+
+
+def test_equals_form_flags_and_sorted_schedule(tmp_path):
+    s = _spec(tmp_path, "--switch=8:passive", "--switch", "2.5:skyhook_semi_c5", "--realtime",
+              "--quiet", "--seed=7", "--step-timeout", "3", "--timeout", "99")
+    assert s.schedule == ((2.5, "skyhook_semi_c5"), (8.0, "passive"))
+    assert s.realtime and s.quiet and s.seed == 7 and s.step_timeout == 3 and s.timeout == 99
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--bogus"], "unknown option '--bogus'"),
+    (["--scenario"], "--scenario needs a value"),
+    (["--scenario", "--controller"], "--scenario needs a value"),
+    (["--timeout", "soon"], "--timeout must be a positive number of seconds"),
+    (["--step-timeout", "-1"], "--step-timeout must be a positive number of seconds"),
+    (["--timeout", "inf"], "--timeout must be a positive number of seconds"),
+])
+def test_malformed_command_lines(argv, message):
+    with pytest.raises(RigArgError, match=message):
+        split(argv)
+
+
+def test_help():
+    with pytest.raises(HelpRequested):
+        split(["--scenario", "less", "-h"])
+
+
+def test_every_problem_at_once(tmp_path):
+    (tmp_path / "exists").mkdir()
+    with pytest.raises(RigArgError) as e:
+        parse(["--scenario", "less", "--controller", "passive", "--controller", "passive",
+               "--seed", "-3", "--speed", "nan", "--configuration", "moon",
+               "--params-file", str(tmp_path / "none.yaml"), "--bag", str(tmp_path / "exists")])
+    lines = str(e.value).splitlines()
+    for m in ("each --controller may be given once", "--seed must be a non-negative integer",
+              "--speed must be a positive number", "unknown vehicle configuration 'moon'",
+              "does not exist", "already exists"):
+        assert any(m in ln for ln in lines), (m, lines)
+
+
+def test_node_command_lines(tmp_path):
+    s = _spec(tmp_path, "--switch", "5:passive", "--seed", "3", "--speed", "15")
+    cmds = commands(s)
+    assert [c.label for c in cmds] == ["recorder", "damper_mux", "skyhook_semi_c5", "passive",
+                                       "road_rig", "controller_select", "plant"]
+    by = {c.label: " ".join(c.argv(False)) for c in cmds}
+    lock = "-p mode:=lockstep -p use_sim_time:=true"
+    assert all(lock in a for a in by.values())
+    assert f"-p bag:={s.bag}" in by["recorder"]
+    assert ("-p controllers:=['skyhook_semi_c5', 'passive'] -p initial:=skyhook_semi_c5 "
+            "-p fallback:=passive -p command_timeout:=2.5") in by["damper_mux"]
+    assert by["skyhook_semi_c5"].startswith("skyhook_controller --ros-args")
+    assert "-r __node:=skyhook_semi_c5 -p preset:=skyhook_semi_c5" in by["skyhook_semi_c5"]
+    assert "-p scenario:=less -p seed:=3 -p speed:=15" in by["road_rig"]
+    assert "-p schedule:=['5:passive'] -p subscribers:=2" in by["controller_select"]
+    assert ("-p duration:=20 -p hardware_front:=semi_active -p hardware_rear:=semi_active "
+            "-p configuration:=rig -p state_subscribers:=4 -p speed:=15 -p step_timeout:=5 "
+            "-p wait_for_recorder:=true") in by["plant"]
+    assert cmds[-1].argv(True)[:4] == ["ros2", "run", "cab_plant", "plant_node"]
+
+
+def test_realtime_command_lines(tmp_path):
+    by = {c.label: " ".join(c.argv(False)) for c in commands(_spec(tmp_path, "--realtime"))}
+    assert all("-p mode:=realtime -p use_sim_time:=false" in a for a in by.values())
+    assert "step_timeout" not in by["plant"] and "command_timeout" not in by["damper_mux"]
+    assert by["plant"].endswith("-p wait_for_recorder:=false")
+
+
+@dataclass(frozen=True)
+class _PythonCommand(NodeCommand):
+    code: str = ""
+
+    def argv(self, use_ros2):
+        return [sys.executable, "-c", self.code]
+
+
+def test_stop_interrupts_then_kills_what_ignores_sigint(tmp_path):
+    """Real processes in their own groups: one ends on SIGINT, one ignores it and is killed
+    after the timeout; a grandchild in the group goes too."""
+    def start(label, code):
+        return processes.NodeProcess(_PythonCommand(label, "none", "python", (), code),
+                                     tmp_path, {}, False)
+
+    polite = start("polite", "import time\ntime.sleep(60)")
+    stubborn = start("stubborn", "import signal, subprocess, sys, time\n"
+                     "signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+                     "subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'])\n"
+                     "print('ready', flush=True)\ntime.sleep(60)")
+    deadline = time.monotonic() + 20
+    while "ready" not in (tmp_path / "stubborn.log").read_text() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    err = io.StringIO()
+    t0 = time.monotonic()
+    processes.stop([polite, stubborn], 1.0, err)
+    assert polite.returncode == -signal.SIGINT or polite.returncode == 1  # KeyboardInterrupt
+    assert stubborn.returncode == -signal.SIGKILL
+    assert "stubborn did not stop within 1 s; killing it" in err.getvalue()
+    assert time.monotonic() - t0 < 10
+    deadline = time.monotonic() + 5  # the grandchild (reparented) is reaped by init
+    while time.monotonic() < deadline:
+        left = subprocess.run(["pgrep", "-g", str(stubborn.pid)], capture_output=True)
+        if left.returncode == 1:
+            break
+        time.sleep(0.1)
+    assert left.returncode == 1, left.stdout  # no process left in its group
