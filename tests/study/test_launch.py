@@ -2,6 +2,7 @@
 process stopping on real (non-ROS) processes."""
 
 import io
+import os
 import signal
 import subprocess
 import sys
@@ -9,6 +10,7 @@ import time
 from dataclasses import dataclass
 
 import pytest
+from conftest import REPO, wait_for
 
 from cabrig_study.launch import processes
 from cabrig_study.launch.nodes import NodeCommand, commands
@@ -134,3 +136,34 @@ def test_stop_interrupts_then_kills_what_ignores_sigint(tmp_path):
             break
         time.sleep(0.1)
     assert left.returncode == 1, left.stdout  # no process left in its group
+
+
+@pytest.mark.graph
+def test_interrupt_stops_every_node_and_closes_the_bag(ros_domain, tmp_path):
+    """SIGINT to rig.sh mid-run: exit 130, every node it started gone, the bag closed."""
+    bag = tmp_path / "bag"
+    rig = subprocess.Popen([str(REPO / "scripts" / "rig.sh"), "--scenario", "less",
+                            "--controller", "passive", "--duration", "60", "--quiet",
+                            "--bag", str(bag)],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        plant_log = tmp_path / "bag.logs" / "plant.log"
+        assert wait_for(lambda: plant_log.exists() and "inputs present" in plant_log.read_text(),
+                        90)
+        nodes = _children(rig.pid)
+        assert len(nodes) == 5, nodes    # recorder, mux, passive, road rig, plant
+        rig.send_signal(signal.SIGINT)
+        out, _ = rig.communicate(timeout=90)
+    finally:
+        if rig.poll() is None:
+            rig.kill()
+            rig.wait(30)
+    assert rig.returncode == 130, out[-3000:]
+    assert "interrupted; stopping the nodes" in out
+    assert not [p for p in nodes if os.path.exists(f"/proc/{p}")]
+    assert (bag / "metadata.yaml").is_file() and (bag / "logs" / "plant.log").is_file()
+
+
+def _children(pid):
+    with open(f"/proc/{pid}/task/{pid}/children") as f:
+        return [int(c) for c in f.read().split()]
