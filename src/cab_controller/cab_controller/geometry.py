@@ -71,7 +71,8 @@ class CabGeometry:
 
     def kinematics(self) -> np.ndarray:
         """T (4x3) of eq 2.21: corner heights = T @ (z, th_x, th_y). Its transpose maps corner
-        forces to the heave force and the roll and pitch moments (eqs 2.22-2.24, 2.40-2.42)."""
+        forces to the heave force and the roll and pitch moments (eqs 2.22, 2.23, 2.24, 2.40,
+        2.41, 2.42)."""
         return np.array(
             [
                 [1.0, -self.w_f, self.l_f],
@@ -82,7 +83,8 @@ class CabGeometry:
         )
 
     def modal_estimator(self) -> np.ndarray:
-        """P (3x4) of eqs 2.34-2.39: (z, th_x, th_y) = P @ corner values (positions or velocities).
+        """P (3x4) of eqs 2.34, 2.35, 2.36, 2.37, 2.38, 2.39: (z, th_x, th_y) = P @ corner values
+        (positions or velocities).
 
         P is a left inverse of T (P @ T = I): a rigid motion of the cab is recovered exactly. The
         fourth, non-rigid corner pattern it ignores is (1, -1, -c, c), c = l_r w_r / (l_f w_f).

@@ -9,8 +9,8 @@ v_rel = upper - lower (+ extension). Stateful laws (LQR) keep their state betwee
 Sign of the skyhook. Eq 2.58 as printed, F = c_sky x1', would push the cab along its own velocity
 with the force convention of eq 2.25 (F + up, added to the spring and damper forces): it would
 inject energy. A damper to the sky opposes the cab's absolute velocity, so F = -c_sky v_upper;
-likewise eqs 2.75-2.76 (the high-state condition v_upper * v_rel >= 0 is unchanged). The modal
-laws (eqs 2.59-2.61) already carry the minus sign.
+likewise eqs 2.75, 2.76 (the high-state condition v_upper * v_rel >= 0 is unchanged). The modal
+laws (eqs 2.59, 2.60, 2.61) already carry the minus sign.
 """
 
 import math
@@ -117,7 +117,8 @@ class PassiveLaw(Law):
 
 class SkyhookLaw(Law):
     """Individual skyhook, active F = -c_sky v_upper (eq 2.58, sign corrected) or semi-active
-    (eqs 2.76-2.78) with the no-jerk factor (eqs 2.80-2.81); the same c_sky at every corner."""
+    (eqs 2.76, 2.77, 2.78) with the no-jerk factor (eqs 2.80, 2.81); the same c_sky at every
+    corner."""
 
     family = "skyhook"
 
@@ -132,10 +133,10 @@ class SkyhookLaw(Law):
 
 
 class ModalSkyhookLaw(Law):
-    """Modal skyhook: modal velocities from the upper corner velocities (eqs 2.37-2.39), desired
-    F_heave = -c_heave z', M_roll = -c_roll th_x', M_pitch = -c_pitch th_y' (eqs 2.59-2.61), the
-    zero-warp distribution to the corners (eq 2.45); semi-active: gated per corner (eq 2.79) and
-    shaped by the no-jerk factor."""
+    """Modal skyhook: modal velocities from the upper corner velocities (eqs 2.37, 2.38, 2.39),
+    desired F_heave = -c_heave z', M_roll = -c_roll th_x', M_pitch = -c_pitch th_y' (eqs 2.59,
+    2.60, 2.61), the zero-warp distribution to the corners (eq 2.45); semi-active: gated per
+    corner (eq 2.79) and shaped by the no-jerk factor."""
 
     family = "modal_skyhook"
 
@@ -164,11 +165,12 @@ class ModalSkyhookLaw(Law):
 
 
 class LqrLaw(Law):
-    """Active LQR u = -G x (eq 2.66) with G from the Riccati equation (2.67-2.68) on the cab
-    model of eqs 2.70-2.71 (see lqr_design), Q = q_scale Q0, R = r_scale R0 (eqs 4.1-4.2). The
+    """Active LQR u = -G x (eq 2.66) with G from the Riccati equation (2.67, 2.68) on the cab
+    model of eqs 2.70, 2.71 (see lqr_design), Q = q_scale Q0, R = r_scale R0 (eqs 4.1, 4.2). The
     state comes from the upper velocities: positions through the pseudo-integrator of eq 4.3,
-    both mapped to modal coordinates by eqs 2.34-2.39. G is solved again when a gain changes;
-    a change of the integrator's omega or zeta restarts the integrator."""
+    both mapped to modal coordinates by eqs 2.34, 2.35, 2.36, 2.37, 2.38, 2.39. G is solved
+    again when a gain changes; a change of the integrator's omega or zeta restarts the
+    integrator."""
 
     family = "lqr"
 

@@ -5,7 +5,7 @@ roll, th_y = -REP pitch), input u = the four actuator forces (fl, fr, rl, rr), N
 
 The model is built from the kinematics of eq 2.21 instead of copying the printed matrices, so it
 is consistent by construction: M q'' = -T' K T q - T' C T q' + T' u, with T of eq 2.21, K and C
-the corner stiffnesses and dampers. This corrects three misprints of eqs 2.28-2.29/2.71 and
+the corner stiffnesses and dampers. This corrects three misprints of eqs 2.28, 2.29, 2.71 and
 Table 2.2: the roll row of B uses w_l/w_r where eq 2.21 has w_f (front corners) and w_r (rear);
 row 6 of eq 2.28 has the heave-damping term -2c(l_f^2 - l_r^2) where T'CT gives -2c(l_f - l_r)
 (the stiffness term beside it is right); Table 2.2 swaps the labels of J_x (roll) and J_y (pitch).
@@ -31,8 +31,8 @@ INTEGRATOR_ZETA = 0.3
 
 
 def cab_model(geom: CabGeometry, damped: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """(A 6x6, B 6x4) of the cab on ground, eqs 2.26-2.31 restricted to the actuator inputs
-    (eq 2.71). `damped=False` is the LQR design model of eq 2.70 (c = 0)."""
+    """(A 6x6, B 6x4) of the cab on ground, eqs 2.26, 2.27, 2.28, 2.29, 2.30, 2.31 restricted to
+    the actuator inputs (eq 2.71). `damped=False` is the LQR design model of eq 2.70 (c = 0)."""
     T = geom.kinematics()
     K = T.T @ np.diag(geom.corner_stiffness) @ T
     K[1, 1] += geom.k_arb  # optional cab stabiliser, a roll spring against the chassis (ground)

@@ -78,7 +78,8 @@ def _build() -> dict[str, Preset]:
         p.append(Preset(f"lqr_q{q}", "lqr", False,
                         {"q_scale": float(q), "r_scale": 1.0, "integrator_omega": INTEGRATOR_OMEGA,
                          "integrator_zeta": INTEGRATOR_ZETA},
-                        f"Table 4.5 subcase {i} (active LQR, Q = {q} Q0, R = R0, eqs 4.1-4.3)"))
+                        f"Table 4.5 subcase {i} (active LQR, Q = {q} Q0, R = R0, "
+                        "eqs 4.1, 4.2, 4.3)"))
     return {x.name: x for x in p}
 
 

@@ -1,4 +1,5 @@
-"""Semi-active force gating (thesis eqs 2.76-2.79) and the no-jerk shape function (2.80-2.81).
+"""Semi-active force gating (thesis eqs 2.76, 2.77, 2.78, 2.79) and the no-jerk shape function
+(2.80, 2.81).
 
 A semi-active damper can only dissipate: its force on the cab opposes the relative velocity
 v_rel = v_upper - v_lower (+ extension), F * v_rel <= 0. The skyhook force -c_sky v_upper

@@ -347,7 +347,8 @@ def lqr_close(results) -> Finding:
                  "With Q weighting the cab's absolute velocities (via the pseudo-integrated "
                  "positions) and a cheap R, the LQR gain is dominated by sky-hook-like velocity "
                  "feedback, so it behaves like a well-tuned active skyhook." if verdict else
-                 "The LQR design model (cab on a fixed chassis, eqs 2.62-2.68) and the "
+                 "The LQR design model (cab on a fixed chassis, eqs 2.62, 2.63, 2.64, 2.65, 2.66, "
+                 "2.67, 2.68) and the "
                  "pseudo-integrator drift make its gain differ from skyhook on this plant, whose "
                  "chassis moves; Q = n Q0 was tuned by the thesis for its truck, not this one.")
     return f
