@@ -2,8 +2,9 @@
 
 1. A 20 s bag at 400 Hz with the topics a rig run records (5 IMUs, damper applied/command, end
    stops, steering, road posts, suspension state, a controller switch): evaluation time.
-2. A long bag (default 1 h, `--hours`): written with bagio.BagWriter (synthetic signals), then
-   evaluated in a child process: seconds, x real time and peak RSS (bounded memory).
+2. A long bag (default 1 h, `--hours`): written with comfort_eval.synthetic (comfort_eval.bag's
+   BagWriter), then evaluated in a child process: seconds, x real time and peak RSS (bounded
+   memory).
 
     python bench/bench_eval.py [--hours 1.0] [--keep DIR]
 

@@ -28,7 +28,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
 from cabrig_common import msgs, names, qos
-from comfort_eval.bagio import BagReader
+from comfort_eval.bag import BagReader
 
 MAX_LEAD = 40
 
@@ -102,7 +102,7 @@ def process_cpu_s(pid: int) -> float:
 
 def offline(tmp: Path, steps: int) -> None:
     """BagWriter/BagReader alone (no ROS transport): 8 JointState topics per step."""
-    from comfort_eval.bagio import BagWriter, serialize
+    from comfort_eval.bag import BagWriter, serialize
 
     cdr = serialize(msgs.joint_state(names.STATE_NAMES, 0, position=[0.0] * 8, velocity=[0.0] * 8))
     topics = [f"/t{i}" for i in range(8)]

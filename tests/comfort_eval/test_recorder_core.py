@@ -3,8 +3,9 @@
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from comfort_eval.bagio import BagReader, BagWriter, serialize
-from comfort_eval.recorder import Recording, has_leading_stamp, leading_stamp_ns
+from cabrig_common.cdr import leading_stamp_ns
+from comfort_eval.bag import BagReader, BagWriter, serialize
+from comfort_eval.recorder import Recording, has_leading_stamp
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 T = STORE.types["builtin_interfaces/msg/Time"]

@@ -19,7 +19,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import String
 
 from cabrig_common import msgs, names, qos
-from comfort_eval.bagio import BagError, BagReader, repair
+from comfort_eval.bag import BagError, BagReader, repair
 
 CMD = names.controller_command_topic("test_ctl")
 LOOP = (names.CLOCK, names.STATE, names.IMU_B_PILLAR, CMD)

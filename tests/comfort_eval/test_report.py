@@ -1,15 +1,16 @@
-"""comfort_eval report on bags written with bagio.BagWriter from synthetic messages."""
+"""comfort_eval report on bags written with comfort_eval.bag.BagWriter from synthetic messages."""
 
 import json
 
 import numpy as np
 import pytest
 
+from cabrig_common import cdr
 from cabrig_common import names as N
-from comfort_eval import cli, columns, iso2631
-from comfort_eval.bagio import BagReader, BagWriter, typestore
+from comfort_eval import cli, iso2631
+from comfort_eval.bag import BagReader, BagWriter, typestore
 from comfort_eval.evaluate import EvalError, evaluate_bag
-from comfort_eval.synthetic import imu_cdr, joint_state_cdr, write_bag
+from comfort_eval.synthetic import write_bag
 
 FS = 400.0
 DUR = 6.0
@@ -82,8 +83,8 @@ def test_synthetic_cdr_matches_rosbags(full_bag):
     raws = {t: [] for t in (N.IMU_CAB_COG, N.DAMPER_APPLIED)}
     for topic, _, raw in bag.messages(topics=list(raws), raw=True):
         raws[topic].append(raw)
-    imu = columns.decode_imu(raws[N.IMU_CAB_COG][:50])
-    js = columns.decode_joint_state(raws[N.DAMPER_APPLIED][:50], N.CORNERS)
+    imu = cdr.decode_imu(raws[N.IMU_CAB_COG][:50])
+    js = cdr.decode_joint_state(raws[N.DAMPER_APPLIED][:50], N.CORNERS)
     for i in (0, 17, 49):
         m = store.deserialize_cdr(raws[N.IMU_CAB_COG][i], "sensor_msgs/msg/Imu")
         assert imu["stamp_ns"][i] == m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
@@ -94,18 +95,6 @@ def test_synthetic_cdr_matches_rosbags(full_bag):
         assert list(j.name) == list(N.CORNERS)
         for f in ("position", "velocity", "effort"):
             np.testing.assert_array_equal(js[f][i], getattr(j, f))
-
-
-def test_joint_state_decoder_reorders_names_and_mixed_layouts():
-    names = ("fl", "fr", "rl", "rr")
-    raws = [joint_state_cdr(5, ("rr", "rl", "fr", "fl"), effort=(4, 3, 2, 1)),
-            joint_state_cdr(6, names, position=(1, 2, 3, 4), effort=(1, 2, 3, 4)),
-            joint_state_cdr(7, names, effort=(9, 8, 7, 6), frame_id="cab")]
-    d = columns.decode_joint_state(raws, names, ("effort",))
-    np.testing.assert_array_equal(d["effort"], [[1, 2, 3, 4], [1, 2, 3, 4], [9, 8, 7, 6]])
-    np.testing.assert_array_equal(d["stamp_ns"], [5, 6, 7])
-    with pytest.raises(columns.LayoutError, match="position has 0 values"):
-        columns.decode_joint_state(raws, names, ("position",))
 
 
 def test_json_values(full_bag):
@@ -259,7 +248,7 @@ def test_error_non_monotonic_stamps(tmp_path, capsys):
         w.add_topic(N.IMU_B_PILLAR, "sensor_msgs/msg/Imu")
         for k in range(100):
             stamp = (k if k != 50 else 40) * N.DT_NS
-            w.write(N.IMU_B_PILLAR, k * N.DT_NS, imu_cdr(stamp, "b_pillar", (0.0, 0.0, 9.81)))
+            w.write(N.IMU_B_PILLAR, k * N.DT_NS, cdr.imu_cdr(stamp, "b_pillar", (0.0, 0.0, 9.81)))
     err = _error(path, capsys)
     assert "not strictly increasing at message 50" in err and str(path) in err
 

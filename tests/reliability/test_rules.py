@@ -25,7 +25,7 @@ from cabrig_common.plausibility import (
     check_window,
     echo,
 )
-from comfort_eval.bagio import BagWriter, ProgressFile, repair, serialize
+from comfort_eval.bag import BagWriter, ProgressFile, repair, serialize
 from comfort_eval.recorder import Recording
 
 A = [100.0, 200.0, 300.0, 400.0]

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from conftest import REPO
 
-from comfort_eval.bagio import BagReader
+from comfort_eval.bag import BagReader
 from comfort_eval.evaluate import evaluate_bag
 
 STUDY = Path(sys.executable).parent / "cabrig_study"

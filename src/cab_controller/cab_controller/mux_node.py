@@ -8,7 +8,6 @@ valid commands out of the subscription's history (flood resistance, issue 14).
 """
 
 import re
-import struct
 import time
 
 from rclpy.clock import Clock, ClockType
@@ -17,6 +16,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from cabrig_common import names, qos
+from cabrig_common.cdr import MalformedCdr, leading_stamp
 from cabrig_common.diagnostics import ERROR, OK, WARN, Diagnostics
 from cabrig_common.msgs import InvalidMessage, read_joint_state
 from cabrig_common.node_runner import CabrigNode, main_for
@@ -43,7 +43,6 @@ usage: damper_mux [--ros-args -p controllers:="[passive, skyhook_active_c20]"
 """
 _NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*$")
 _CORNERS = list(names.CORNERS)
-_STAMP_LE, _STAMP_BE = struct.Struct("<iI"), struct.Struct(">iI")
 _LEVEL = {core.OK: OK, core.WARN: WARN, core.ERROR: ERROR}  # the core's ints -> DiagnosticStatus
 
 
@@ -61,9 +60,10 @@ def check_controllers(v) -> str | None:
 def raw_stamp_ns(data: bytes) -> int:
     """header.stamp (ns) of a CDR-serialised message that starts with a std_msgs/Header;
     raises Implausible for a message too short to hold one or a stamp that is no time."""
-    if len(data) < 12:
-        raise Implausible("malformed", f"{len(data)} bytes, too short for a header")
-    sec, nanosec = (_STAMP_LE if data[1] & 1 else _STAMP_BE).unpack_from(data, 4)
+    try:
+        sec, nanosec = leading_stamp(data)
+    except MalformedCdr as exc:
+        raise Implausible("malformed", str(exc)) from None
     return check_stamp(sec, nanosec)
 
 

@@ -12,7 +12,7 @@ import argparse
 import sys
 import time
 
-from .bagio import BagError, repair
+from .bag import BagError, repair
 from .evaluate import EvalError
 from .groups import parse_group
 from .report import build_report, format_table, to_json

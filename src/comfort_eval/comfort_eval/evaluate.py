@@ -3,17 +3,17 @@
     from comfort_eval.evaluate import evaluate_bag
     run = evaluate_bag("bags/run1", baseline_av=None)   # one `runs[]` record of the report JSON
 
-The bag is streamed (`bagio.BagReader.messages(raw=True)`), the topics used are decoded in
-batches into compact arrays (`columns`), never kept as message objects: a 1 h bag at 400 Hz
-needs a few hundred MB. Sample times are the header stamps (sim time in lockstep). A switch on
-`/cab/controller/active` (std_msgs/String, no stamp) is placed at its log time mapped onto the
-IMU's stamps through the IMU's own log times, so it is right whichever log-time policy the
-recorder used.
+The bag is streamed (`comfort_eval.bag.BagReader.messages(raw=True)`), the topics used are
+decoded in batches into compact arrays (`cabrig_common.cdr.decode_imu`, `decode_joint_state`),
+never kept as message objects: a 1 h bag at 400 Hz needs a few hundred MB. Sample times are the
+header stamps (sim time in lockstep). A switch on `/cab/controller/active` (std_msgs/String, no
+stamp) is placed at its log time mapped onto the IMU's stamps through the IMU's own log times,
+so it is right whichever log-time policy the recorder used.
 
 Errors (`EvalError`, the text names the bag and the problem): a missing/empty/corrupt/truncated
-bag (from `bagio`), no IMU topic or no IMU samples, stamps that are not strictly increasing,
-NaN/inf samples, messages that do not carry the expected joints. A metric whose topic is not
-in the bag is None; the rest is still computed.
+bag (from `comfort_eval.bag`), no IMU topic or no IMU samples, stamps that are not strictly
+increasing, NaN/inf samples, messages that do not carry the expected joints or do not hold
+their layout. A metric whose topic is not in the bag is None; the rest is still computed.
 """
 
 from __future__ import annotations
@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
+from cabrig_common import cdr
 from cabrig_common import names as N
 
-from . import columns
-from .bagio import BagError, BagReader
+from .bag import BagError, BagReader
 from .iso2631 import AXIS_WEIGHTING, weight
 from .metrics import AXES, rms, running_rms, vibration_summary
 from .metrics_handling import peak, response_delay, roll_pitch
@@ -58,7 +58,7 @@ class EvalError(Exception):
 
 def _imu_columns(role: str):
     def reduce(raws):
-        d = columns.decode_imu(raws)
+        d = cdr.decode_imu(raws)
         acc, q = d["linear_acceleration"], d["orientation"]
         if role == "vibration":
             return d["stamp_ns"], {"acc": acc}
@@ -69,7 +69,7 @@ def _imu_columns(role: str):
         norm = np.linalg.norm(q, axis=1)
         if np.any(~(np.abs(norm - 1.0) < 0.01)):  # also NaN
             i = int(np.flatnonzero(~(np.abs(norm - 1.0) < 0.01))[0])
-            raise columns.LayoutError(
+            raise cdr.LayoutError(
                 f"orientation of message {i} (of its batch) is not a unit quaternion "
                 f"(norm {norm[i]:.3g}; 0 = the IMU does not report orientation)")
         roll, pitch = roll_pitch(q)  # cab / chassis CoG: attitude as two float32 columns
@@ -80,7 +80,7 @@ def _imu_columns(role: str):
 
 def _joint_columns(joints, fields):
     def reduce(raws):
-        d = columns.decode_joint_state(raws, joints, fields)
+        d = cdr.decode_joint_state(raws, joints, fields)
         return d["stamp_ns"], {f: d[f] for f in fields}
 
     return reduce
@@ -138,7 +138,7 @@ class _Accumulator:
             return
         try:
             stamps, cols = self.reduce(self.pending)
-        except (columns.LayoutError, ValueError, IndexError) as exc:
+        except (ValueError, IndexError) as exc:  # cdr.LayoutError, MalformedCdr
             raise EvalError(f"{where}: {self.topic}: cannot decode ({exc})") from None
         n, i0 = len(self.pending), self.count
         self._grow(i0 + n)
@@ -225,7 +225,7 @@ def load_run(path, imu_topic: str = N.IMU_B_PILLAR, progress=None) -> RunData:
     try:
         for topic, log_ns, raw in bag.messages(topics=list(wanted), raw=True):
             if topic == N.CONTROLLER_ACTIVE:
-                active.append((log_ns, columns.decode_string(raw)))
+                active.append((log_ns, cdr.decode_string(raw)))
             else:
                 acc[topic].add(raw, log_ns, where)
             done += 1

@@ -32,22 +32,20 @@ road rig's look-ahead) pass; one message cannot jump the log time or the progres
 
 from __future__ import annotations
 
-import struct
 import time
 from dataclasses import dataclass
 
+from cabrig_common.cdr import leading_stamp_ns
 from cabrig_common.names import DT_NS
 from cabrig_common.plausibility import MAX_LOOKAHEAD_STEPS
 
-from .bagio import BagWriter, typestore
+from .bag import BagWriter, typestore
 
 FUTURE_S = MAX_LOOKAHEAD_STEPS * DT_NS * 1e-9  # s a stamp may be ahead (the road look-ahead)
 _FUTURE_NS = MAX_LOOKAHEAD_STEPS * DT_NS
 
 LOG_TIME_MODES = ("stamp", "receive")
 _UNSET_STAMP_AFTER_NS = 1_000_000_000
-_STAMP = struct.Struct("<iI")
-_STAMP_BE = struct.Struct(">iI")
 
 
 def has_leading_stamp(msgtype: str) -> bool:
@@ -65,13 +63,6 @@ def has_leading_stamp(msgtype: str) -> bool:
             return False
         msgtype, seen = detail, seen + 1
     return True
-
-
-def leading_stamp_ns(cdr) -> int:
-    """The Time at the start of a CDR message of a `has_leading_stamp` type, in ns."""
-    st = _STAMP if cdr[1] & 1 else _STAMP_BE  # encapsulation: CDR_LE = 0x0001
-    sec, nsec = st.unpack_from(cdr, 4)
-    return sec * 1_000_000_000 + nsec
 
 
 @dataclass

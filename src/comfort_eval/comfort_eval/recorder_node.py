@@ -28,7 +28,7 @@ from cabrig_common.diagnostics import WARN, Diagnostics
 from cabrig_common.node_runner import CabrigNode, main_for
 from cabrig_common.params import ConfigError, Param, ParamSet, duration, integer, one_of
 
-from .bagio import BagError, BagWriter, ProgressFile, qos_dict, typestore
+from .bag import BagError, BagWriter, ProgressFile, qos_dict, typestore
 from .recorder import FUTURE_S, LOG_TIME_MODES, Recording
 
 HELP = """\

@@ -1,9 +1,8 @@
 """Synthetic rig bags from given signals (tests, benchmarks, demos), no rclpy.
 
 `write_bag(path, signals, fs)` writes one message per topic and sample step, in step order,
-stamped and logged at k / fs (as the plant does in lockstep), with the bag engineer's
-`bagio.BagWriter`. The CDR bytes are packed here directly (little-endian XCDR1, as the ROS 2
-middleware sends them) for speed; tests check them against rosbags' deserialiser.
+stamped and logged at k / fs (as the plant does in lockstep), with `comfort_eval.bag.BagWriter`.
+The CDR bytes come from `cabrig_common.cdr`'s templates (as the plant writes them).
 
 signals: {topic: {field: array}}; IMU topics take `acc` (n, 3) and optionally `q` (n, 4: x, y,
 z, w) and `gyro` (n, 3); JointState topics take `position`, `velocity`, `effort` (n, joints)
@@ -11,16 +10,13 @@ with the joint names of the design (`cabrig_common.names`); `/cab/controller/act
 separately as `switches=[(t_s, name), ...]`.
 """
 
-import struct
-
 import numpy as np
 
 from cabrig_common import names as N
+from cabrig_common.cdr import JOINT_FIELDS, ImuCdr, JointStateCdr, stamp_bytes, string_cdr
 
-from .bagio import BagWriter, qos_dict
+from .bag import BagWriter, qos_dict
 
-_ENCAP = b"\x00\x01\x00\x00"
-_ZERO9 = struct.pack("<9d", *([0.0] * 9))
 JOINTS = {
     N.DAMPER_APPLIED: N.CORNERS,
     N.END_STOPS: N.CORNERS,
@@ -29,61 +25,41 @@ JOINTS = {
     N.ROAD_POSTS: N.POST_NAMES,
     N.STATE: N.STATE_NAMES,
 }
-
-
-_FIELDS = ("position", "velocity", "effort")
-
-
-def _string(s: str, p: int) -> tuple[bytes, int]:
-    """A CDR string at payload offset p (aligned to 4): bytes (with padding before) and new p."""
-    pad = (-p) % 4
-    b = s.encode() + b"\x00"
-    return b"\x00" * pad + struct.pack("<I", len(b)) + b, p + pad + 4 + len(b)
-
-
-def _header(stamp_ns: int, frame_id: str) -> tuple[bytes, int]:
-    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
-    s, p = _string(frame_id, 8)
-    return struct.pack("<iI", sec, nsec) + s, p
-
-
-def imu_cdr(stamp_ns: int, frame_id: str, acc, q=(0.0, 0.0, 0.0, 1.0), gyro=(0.0, 0.0, 0.0)):
-    """CDR bytes of a sensor_msgs/Imu."""
-    head, p = _header(stamp_ns, frame_id)
-    pad = b"\x00" * ((-p) % 8)
-    return b"".join((_ENCAP, head, pad, struct.pack("<4d", *q), _ZERO9,
-                     struct.pack("<3d", *gyro), _ZERO9, struct.pack("<3d", *acc), _ZERO9))
-
-
-def joint_state_cdr(stamp_ns: int, joints, position=(), velocity=(), effort=(), frame_id=""):
-    """CDR bytes of a sensor_msgs/JointState."""
-    head, p = _header(stamp_ns, frame_id)
-    parts = [_ENCAP, head]
-    pad = (-p) % 4
-    parts.append(b"\x00" * pad + struct.pack("<I", len(joints)))
-    p += pad + 4
-    for j in joints:
-        b, p = _string(j, p)
-        parts.append(b)
-    for values in (position, velocity, effort):
-        pad = (-p) % 4
-        parts.append(b"\x00" * pad + struct.pack("<I", len(values)))
-        p += pad + 4
-        if len(values):
-            pad = (-p) % 8
-            parts.append(b"\x00" * pad + struct.pack(f"<{len(values)}d", *values))
-            p += pad + 8 * len(values)
-    return b"".join(parts)
-
-
-def string_cdr(s: str) -> bytes:
-    """CDR bytes of a std_msgs/String."""
-    b, _ = _string(s, 0)
-    return _ENCAP + b
+_IMU_FIELDS = {"q": ("orientation", 4, (0.0, 0.0, 0.0, 1.0)),
+               "gyro": ("angular_velocity", 3, (0.0, 0.0, 0.0)),
+               "acc": ("linear_acceleration", 3, None)}
 
 
 def _type(topic: str) -> str:
     return "sensor_msgs/msg/JointState" if topic in JOINTS else "sensor_msgs/msg/Imu"
+
+
+def _template(topic: str, fields: dict, n: int):
+    """(the topic's CdrMessage, [(part index, (n, k) little-endian float64 rows)])."""
+    if topic in JOINTS:
+        joints = JOINTS[topic]
+        m = JointStateCdr("", joints, tuple(f for f in JOINT_FIELDS if f in fields))
+        want = {f: (m.values[f], len(joints)) for f in fields if f in JOINT_FIELDS}
+    else:
+        m = ImuCdr(topic.strip("/").replace("/", "_"))
+        want = {}
+        for f, (part, k, default) in _IMU_FIELDS.items():
+            if f in fields:
+                want[f] = (getattr(m, part), k)
+            elif default is not None:
+                m.parts[getattr(m, part)] = np.asarray(default, "<f8").tobytes()
+    unknown = set(fields) - set(want)
+    if unknown or (topic not in JOINTS and "acc" not in fields):
+        raise ValueError(f"{topic}: fields {sorted(fields)}; valid: "
+                         f"{list(JOINT_FIELDS) if topic in JOINTS else list(_IMU_FIELDS)}"
+                         f"{'' if topic in JOINTS else ' (acc required)'}")
+    rows = []
+    for f, (index, k) in want.items():
+        a = np.ascontiguousarray(fields[f], dtype="<f8")
+        if a.shape != (n, k):
+            raise ValueError(f"{topic}: {f} has shape {a.shape}, not ({n}, {k})")
+        rows.append((index, a))
+    return m, rows
 
 
 def write_bag(path, signals, fs: float = 400.0, switches=(), t0_ns: int = 0,
@@ -113,31 +89,24 @@ def write_bag(path, signals, fs: float = 400.0, switches=(), t0_ns: int = 0,
             if len(lengths) != 1:
                 raise ValueError(f"signals of different lengths {sorted(lengths)}")
             n = lengths.pop()
-            for start in range(0, n, 4000):
-                rows = {topic: {f: np.asarray(v[start : start + 4000], dtype=float).tolist()
-                                for f, v in fields.items()} for topic, fields in block.items()}
-                for i in range(min(4000, n - start)):
-                    t = t0_ns + k * dt_ns
-                    while pending and pending[0][0] <= t:
-                        ts, name = pending.pop(0)
-                        bag.write(N.CONTROLLER_ACTIVE, ts, string_cdr(name))
-                        count += 1
-                    for topic, f in rows.items():
-                        bag.write(topic, t, _cdr(topic, t, f, i))
-                        count += 1
-                    k += 1
+            messages = [(topic, *_template(topic, fields, n)) for topic, fields in block.items()]
+            for i in range(n):
+                t = t0_ns + k * dt_ns
+                while pending and pending[0][0] <= t:
+                    ts, name = pending.pop(0)
+                    bag.write(N.CONTROLLER_ACTIVE, ts, string_cdr(name))
+                    count += 1
+                stamp = stamp_bytes(t)
+                for topic, m, rows in messages:
+                    m.parts[m.stamp] = stamp
+                    for index, a in rows:
+                        m.parts[index] = a[i].tobytes()
+                    bag.write(topic, t, m.data())
+                    count += 1
+                k += 1
             if progress:
                 progress(k / fs)
     finally:
         if bag is not None:
             bag.close()
     return count
-
-
-def _cdr(topic: str, t: int, f: dict, i: int) -> bytes:
-    if topic in JOINTS:
-        return joint_state_cdr(t, JOINTS[topic], *(f[name][i] if name in f else ()
-                                                   for name in _FIELDS))
-    return imu_cdr(t, topic.strip("/").replace("/", "_"), f["acc"][i],
-                   f["q"][i] if "q" in f else (0.0, 0.0, 0.0, 1.0),
-                   f["gyro"][i] if "gyro" in f else (0.0, 0.0, 0.0))

@@ -1,4 +1,4 @@
-"""comfort_eval.bagio: writing, reading, errors, repair; checked against rosbags and mcap."""
+"""comfort_eval.bag: writing, reading, errors, repair; checked against rosbags and mcap."""
 
 import shutil
 import tracemalloc
@@ -21,8 +21,15 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from comfort_eval import bagio
-from comfort_eval.bagio import BagError, BagReader, BagWriter, qos_dict, repair, serialize
+from comfort_eval.bag import (
+    BagError,
+    BagReader,
+    BagWriter,
+    qos_dict,
+    repair,
+    serialize,
+    to_rosbags,
+)
 
 DT_NS = 2_500_000
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -205,7 +212,7 @@ def test_rclpy_messages_serialised_without_trailing_bytes(tmp_path):
     m = msgs.joint_state(["a", "b"], 7 * DT_NS, position=[1.5, -2.0], effort=[3.0, 4.0])
     cdr = serialize(m)
     assert deserialize_message(cdr, JointState) == m
-    assert cdr == serialize(bagio.to_rosbags(m))
+    assert cdr == serialize(to_rosbags(m))
     with BagWriter(tmp_path / "b") as w:
         w.add_topic("/js", "sensor_msgs/msg/JointState")
         w.write_message("/js", 7 * DT_NS, m)
