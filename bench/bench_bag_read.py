@@ -1,9 +1,10 @@
 """Reading a rig bag's raw messages: comfort_eval's reader against the mcap and rosbags readers.
 
-Every reader yields (topic, log time, CDR bytes) of all topics in log-time order, which is what
-the evaluator needs (`BagReader.messages(raw=True)`); the time is CPU time (process_time, the
-best of `--repeat`: the machine is shared). Printed per reader: CPU s, MB/s of message data,
-x real time of the bag, and the ratio to comfort_eval's reader.
+Every reader yields (topic, log time, CDR bytes) in log-time order, which is what the evaluator
+needs (`BagReader.messages(raw=True)`): of all topics, then of the 9 topics the evaluator
+reads. The time is CPU time (process_time, the best of `--repeat` rounds of all readers: the
+machine is shared). Printed per reader: CPU s, MB/s of message data, x real time of the bag,
+and the ratio to comfort_eval's reader.
 
     python bench/bench_bag_read.py [--seconds 20] [--bag DIR]
 
@@ -20,63 +21,78 @@ from pathlib import Path
 from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader
 
+from cabrig_common import names as N
 from comfort_eval.bag import BagReader
 
 
-def cabrig(path: Path):
-    yield from BagReader(path).messages(raw=True)
+def cabrig(path: Path, topics):
+    yield from BagReader(path).messages(topics, raw=True)
 
 
-def mcap_library(path: Path):
+def mcap_library(path: Path, topics):
     """mcap's indexed reader, messages in log-time order."""
     (mcap_path,) = path.glob("*.mcap")
     with open(mcap_path, "rb") as f:
-        for _, channel, message in make_reader(f).iter_messages(log_time_order=True):
+        for _, channel, message in make_reader(f).iter_messages(topics, log_time_order=True):
             yield channel.topic, message.log_time, message.data
 
 
-def mcap_library_file_order(path: Path):
+def mcap_library_file_order(path: Path, topics):
     """mcap's indexed reader in file order (not what the evaluator needs: for the ratio)."""
     (mcap_path,) = path.glob("*.mcap")
     with open(mcap_path, "rb") as f:
-        for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
+        for _, channel, message in make_reader(f).iter_messages(topics, log_time_order=False):
             yield channel.topic, message.log_time, message.data
 
 
-def rosbags_reader(path: Path):
+def rosbags_reader(path: Path, topics):
     """rosbags.rosbag2.Reader (its own MCAP storage reader), log-time order."""
     with Reader(path) as r:
-        for conn, log_ns, data in r.messages():
+        conns = [c for c in r.connections if topics is None or c.topic in topics]
+        for conn, log_ns, data in r.messages(conns):
             yield conn.topic, log_ns, data
 
 
 READERS = {"comfort_eval.bag": cabrig, "mcap make_reader (log-time order)": mcap_library,
            "mcap make_reader (file order)": mcap_library_file_order,
            "rosbags.rosbag2.Reader": rosbags_reader}
+# what comfort_eval.evaluate reads: 9 of the 12 topics
+EVALUATOR = [N.IMU_B_PILLAR, N.IMU_FLOOR_FRONT_RIGHT, N.IMU_CAB_COG, N.IMU_CHASSIS_COG,
+             N.IMU_FRONT_AXLE, N.DAMPER_APPLIED, N.END_STOPS, N.STEERING, N.CONTROLLER_ACTIVE]
 
 
-def measure(read, path: Path, repeat: int) -> tuple[float, int, int, list]:
-    """(best CPU s, messages, data bytes, the first 1000 (topic, log time) in order)."""
-    best = None
-    for _ in range(repeat):
-        t0 = time.process_time()
-        n = size = 0
-        head = []
-        for topic, log_ns, data in read(path):
-            n += 1
-            size += len(data)
-            if n <= 1000:
-                head.append((topic, log_ns))
-        dt = time.process_time() - t0
-        best = dt if best is None else min(best, dt)
-    return best, n, size, head
+def measure(read, path: Path, topics) -> tuple[float, int, int, list]:
+    """(CPU s, messages, data bytes, the first 1000 (topic, log time) in order)."""
+    t0 = time.process_time()
+    n = size = 0
+    head = []
+    for topic, log_ns, data in read(path, topics):
+        n += 1
+        size += len(data)
+        if n <= 1000:
+            head.append((topic, log_ns))
+    return time.process_time() - t0, n, size, head
+
+
+def report(path: Path, topics, repeat: int, span: float) -> None:
+    best = {}
+    for _ in range(repeat):  # rounds of every reader: changes of the load hit them alike
+        for name, read in READERS.items():
+            dt, n, size, head = measure(read, path, topics)
+            if name not in best or dt < best[name][0]:
+                best[name] = (dt, n, size, head)
+    ref, _, _, ref_head = best["comfort_eval.bag"]
+    for name, (dt, n, size, head) in best.items():
+        order = "" if "file order" in name or head == ref_head else "  (order differs)"
+        print(f"  {name:36s} {dt:6.2f} s CPU  {n} msgs  {size / 1e6 / dt:6.1f} MB/s  "
+              f"{span / dt:6.1f}x real time  {dt / ref:4.2f}x comfort_eval's time{order}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=20.0, help="length of the written bag, s")
     ap.add_argument("--bag", type=Path, help="read this bag instead of writing one")
-    ap.add_argument("--repeat", type=int, default=3, help="runs per reader (the best counts)")
+    ap.add_argument("--repeat", type=int, default=5, help="rounds (the best of each reader counts)")
     args = ap.parse_args()
     tmp = None
     path = args.bag
@@ -92,14 +108,9 @@ def main() -> None:
         span = BagReader(path).duration
         mib = sum(p.stat().st_size for p in path.glob("*.mcap")) / 1e6
         print(f"bag {path.name}: {span:.1f} s, {mib:.1f} MB on disk")
-        ref = ref_head = None
-        for name, read in READERS.items():
-            dt, n, size, head = measure(read, path, args.repeat)
-            if ref is None:
-                ref, ref_head = dt, head
-            order = "" if "file order" in name or head == ref_head else "  (order differs)"
-            print(f"{name:36s} {dt:6.2f} s CPU  {n} msgs  {size / 1e6 / dt:6.1f} MB/s  "
-                  f"{span / dt:6.1f}x real time  {dt / ref:4.2f}x comfort_eval's time{order}")
+        for label, topics in (("all topics", None), ("the evaluator's 9 topics", EVALUATOR)):
+            print(label)
+            report(path, topics, args.repeat, span)
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)

@@ -2,10 +2,13 @@
 
 This is the only place that parses MCAP records itself; everything else uses the mcap library
 (`read_summary`: its summary reader; the writer; repair's stream reader). The evaluator streams
-every message of a bag (`BagReader.messages(raw=True)`), and the libraries' readers cost more
-per message (measured with bench/bench_bag_read.py on a 20 s rig bag, CPU time, same output
-and order: this reader 1.0, rosbags.rosbag2.Reader 1.5x, mcap's make_reader().iter_messages
-4.3x in log-time order and 2.5x in file order; the whole evaluation with rosbags' reader 1.5-1.9x).
+a bag's messages (`BagReader.messages(raw=True)`), and the libraries' readers cost more per
+message. Measured with bench/bench_bag_read.py on a 20 s rig bag (12 topics, 88 k messages,
+5.4 MB), CPU time, the same messages in the same order, this reader = 1 (42-54 MB/s, 41-52x
+real time on the loaded shared machine): all topics: rosbags.rosbag2.Reader 1.4-1.55x, mcap's
+make_reader().iter_messages 4.2-4.9x in log-time order (2.0-2.6x in file order); the
+evaluator's 9 topics: rosbags 1.7x, mcap 5.0x; the whole evaluation with rosbags' reader
+instead of this one 1.6-1.7x (a 3 min bag: 1.6x).
 
 A chunk record (opcode 0x06): start, end, uncompressed size (uint64), CRC32 of the
 uncompressed data (uint32), compression (string), the compressed records (uint64 length
