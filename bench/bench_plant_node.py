@@ -79,6 +79,7 @@ def _road_node():
 
     from cab_plant.plant_node_cdr import JointStateCdr, stamp_bytes
     from cabrig_common import names, qos
+    from cabrig_common.cdr import leading_stamp_ns
     from cabrig_common.node_runner import CabrigNode
 
     class Road(CabrigNode):
@@ -116,8 +117,7 @@ def _road_node():
                 self.send_until(LOOKAHEAD)
 
         def on_clock(self, raw):
-            sec, nanosec = struct.unpack_from("<iI", raw, 4)
-            self.send_until((sec * 1_000_000_000 + nanosec) // names.DT_NS + LOOKAHEAD)
+            self.send_until(leading_stamp_ns(raw) // names.DT_NS + LOOKAHEAD)
 
     return Road()
 

@@ -198,8 +198,8 @@ class ImuCdr(CdrMessage):
             index[field] = t.doubles(n)
             index[field + "_covariance"] = t.doubles(9)
         super().__init__(t)
-        for f in ("orientation", "angular_velocity", "linear_acceleration"):
-            if covariance is not None:
+        if covariance is not None:
+            for f in ("orientation", "angular_velocity", "linear_acceleration"):
                 cov = np.asarray(covariance[f], dtype="<f8").ravel()
                 self.parts[index[f + "_covariance"]] = cov.tobytes()
         self.orientation = index["orientation"]
