@@ -29,7 +29,7 @@ def _echo_node():
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
-    from cab_plant.plant_node_cdr import JointStateCdr
+    from cab_plant.node.cdr import JointStateCdr
     from cabrig_common import names, qos
     from cabrig_common.node_runner import CabrigNode
 
@@ -77,7 +77,7 @@ def _road_node():
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
-    from cab_plant.plant_node_cdr import JointStateCdr, stamp_bytes
+    from cab_plant.node.cdr import JointStateCdr, stamp_bytes
     from cabrig_common import names, qos
     from cabrig_common.node_runner import CabrigNode
 

@@ -24,7 +24,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "plant_node = cab_plant.plant_node:main",
+            "plant_node = cab_plant.node.main:main",
         ],
     },
 )

@@ -10,7 +10,7 @@ from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
-from cab_plant.plant_node_cdr import (
+from cab_plant.node.cdr import (
     ClockCdr,
     ImuCdr,
     JointStateCdr,
@@ -19,9 +19,9 @@ from cab_plant.plant_node_cdr import (
     parse_joint_state,
     stamp_bytes,
 )
-from cab_plant.plant_node_io import IMUS, InvalidInput, JointReader
-from cab_plant.plant_node_params import imu_covariance
-from cab_plant.plant_node_road import RoadBuffer
+from cab_plant.node.io import IMUS, InvalidInput, JointReader
+from cab_plant.node.params import imu_covariance
+from cab_plant.node.road import RoadBuffer
 from cab_plant.truck import NOISE_SCALE
 from cabrig_common import names
 from cabrig_common.msgs import joint_state

@@ -9,7 +9,7 @@ import shutil
 import pytest
 
 from cab_controller.mux import DamperMux, parse_request
-from cab_plant.plant_node_io import InvalidInput, JointReader
+from cab_plant.node.io import InvalidInput, JointReader
 from cabrig_common import names
 from cabrig_common.msgs import joint_state
 from cabrig_common.names import DT_NS

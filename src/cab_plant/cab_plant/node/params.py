@@ -3,8 +3,8 @@
 import textwrap
 
 from cab_plant.hardware import KINDS
+from cab_plant.node.io import IMUS
 from cab_plant.params import CONFIGURATIONS
-from cab_plant.plant_node_io import IMUS
 from cab_plant.truck import NOISE_SCALE
 from cabrig_common.params import Param, duration, in_range, integer, one_of
 from cabrig_common.plausibility import HORIZON_S

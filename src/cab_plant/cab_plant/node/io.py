@@ -1,6 +1,6 @@
 """plant_node's messages: the nine outgoing messages of a step, and checks of incoming ones.
 
-The outgoing messages are CDR templates built once (plant_node_cdr) and published as bytes;
+The outgoing messages are CDR templates built once (`cdr`) and published as bytes;
 a step writes only stamps and values into them.
 """
 
@@ -10,7 +10,7 @@ import sys
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
-from cab_plant.plant_node_cdr import ClockCdr, ImuCdr, JointStateCdr, stamp_bytes
+from cab_plant.node.cdr import ClockCdr, ImuCdr, JointStateCdr, stamp_bytes
 from cabrig_common import names, qos
 from cabrig_common.plausibility import LIMITS
 
