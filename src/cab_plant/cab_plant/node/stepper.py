@@ -44,7 +44,7 @@ class Stepper:
         self._log, self._warn = log, warn
         self.values = {} if values is None else values
         # the command the dampers get: the last valid one, held
-        self.command = np.zeros(4)
+        self.held = np.zeros(4)
         self.have_valid = False  # a valid command has ever come
         self.invalid_run = 0  # consecutive invalid commands
         self.cmd_failsafe = True  # fail-safe because of invalid commands / none yet
@@ -80,7 +80,7 @@ class Stepper:
             if not self.have_valid or self.invalid_run >= self.params["failsafe_after"]:
                 self.cmd_failsafe = True
             return False
-        self.command = np.array(effort)
+        self.held = np.array(effort)
         self.have_valid = True
         self.invalid_run = 0
         self.cmd_failsafe = False
@@ -139,7 +139,7 @@ class Stepper:
     def _advance(self, road1, failsafe: bool, why: str) -> None:
         """Integrate one step with the held command (or fail-safe); k += 1."""
         self._set_failsafe(failsafe, why)
-        self.model.step(self.command, self.road0, road1, failsafe)
+        self.model.step(self.held, self.road0, road1, failsafe)
         self.road0 = road1
         self.k += 1
         self.values["steps"] = self.k
