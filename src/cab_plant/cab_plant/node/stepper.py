@@ -3,7 +3,8 @@ model step, the state's publication and the end of the run, road starvation epis
 recorder's progress. `Lockstep` and `Realtime` add how a step is triggered.
 
 The node hands in the model (`cab_plant.truck.TruckModel`), its live parameter values (read at
-each use: some change while running), a monotonic wall clock `clock()` (s) and three outlets:
+each use: some change while running; the names of `cab_plant.node.params`), a monotonic wall
+clock `clock()` (s) and four outlets:
 `publish(frame, stamp_ns)` sends the model's SensorFrame of a step, `report(level, message,
 at_once=False)` sets the /diagnostics status (WARN: a problem, published and logged at once),
 `log(message)` writes an info line, `warn(kind, message)` a warning about a refused input of
