@@ -26,8 +26,8 @@ DT_NS = names.DT_NS
 class Lockstep(Stepper):
     """The plant stepped by its inputs' stamps (the default mode)."""
 
-    def __init__(self, model, params: dict, **outlets):
-        super().__init__(model, params, **outlets)
+    def __init__(self, model, params: dict, **kw):
+        super().__init__(model, params, **kw)
         self.road = RoadBuffer()
         self.have_cmd = False  # the command for step k has come
         self.deadline = math.inf  # wall time the command for step k is due

@@ -94,13 +94,13 @@ class PlantNode(CabrigNode):
                 ClockMsg, names.RECORDER_PROGRESS, self._on_progress, qos.EVENTS
             )
 
-        outlets = dict(recorder=self._progress_sub is not None, clock=time.monotonic,
+        wiring = dict(recorder=self._progress_sub is not None, clock=time.monotonic,
                        publish=self.out.publish, report=self._report,
                        log=self.get_logger().info, warn=self._warn, values=self.diag.values)
         if self.lockstep:
-            self.plant = Lockstep(self.model, p, **outlets)
+            self.plant = Lockstep(self.model, p, **wiring)
         else:
-            self.plant = Realtime(self.model, p, wall_ns=time.time_ns, **outlets)
+            self.plant = Realtime(self.model, p, wall_ns=time.time_ns, **wiring)
         self._warned = {}  # kind of refused input -> wall time of its last warning
         self._ready_since = None  # wall time since when the start conditions hold
         self._started = time.monotonic()

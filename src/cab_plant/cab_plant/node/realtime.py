@@ -19,8 +19,8 @@ from cabrig_common.plausibility import Implausible, check_window
 class Realtime(Stepper):
     """The plant stepped by the node's 400 Hz timer (`tick()`)."""
 
-    def __init__(self, model, params: dict, *, wall_ns: Callable[[], int], **outlets):
-        super().__init__(model, params, **outlets)
+    def __init__(self, model, params: dict, *, wall_ns: Callable[[], int], **kw):
+        super().__init__(model, params, **kw)
         self._wall_ns = wall_ns
         self.cmd_stamp_ns = None  # stamp of the newest valid command
         self.posts_now = None  # newest (z, zdot), steering, and when the posts came
