@@ -95,8 +95,8 @@ class PlantNode(CabrigNode):
             )
 
         wiring = dict(recorder=self._progress_sub is not None, clock=time.monotonic,
-                       publish=self.out.publish, report=self._report,
-                       log=self.get_logger().info, warn=self._warn, values=self.diag.values)
+                      publish=self.out.publish, report=self._report,
+                      log=self.get_logger().info, warn=self._warn, values=self.diag.values)
         if self.lockstep:
             self.plant = Lockstep(self.model, p, **wiring)
         else:
