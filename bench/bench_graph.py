@@ -24,7 +24,7 @@ from cabrig_common.names import DT, DT_NS
 from cabrig_study.launch.options import parse
 from cabrig_study.launch.progress import Progress
 from cabrig_study.launch.run import run_graph
-from comfort_eval.bagio import BagReader
+from comfort_eval.bag import BagReader
 
 
 class ClockProbe(Progress):
