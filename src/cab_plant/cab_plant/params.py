@@ -14,11 +14,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cabrig_common import names
+
 G = 9.80665  # m/s^2, standard gravity
 
 CORNERS = ("fl", "fr", "rl", "rr")
 IMU_NAMES = ("b_pillar", "floor_front_right", "cab_cog", "chassis_cog", "front_axle")
 CONFIGURATIONS = ("rig", "driving")
+# model IMU key -> (topic, frame_id). Each frame is fixed to its body (cab or chassis) at the
+# sensor's mounting point, axes parallel to the body's REP-103 axes (x forward, y left, z up).
+IMUS = {
+    "b_pillar": (names.IMU_B_PILLAR, "cab_imu_b_pillar"),
+    "floor_front_right": (names.IMU_FLOOR_FRONT_RIGHT, "cab_imu_floor_front_right"),
+    "cab_cog": (names.IMU_CAB_COG, "cab_imu_cog"),
+    "chassis_cog": (names.IMU_CHASSIS_COG, "chassis_imu_cog"),
+    "front_axle": (names.IMU_FRONT_AXLE, "chassis_imu_front_axle"),
+}
+STATE_FRAME = "cab_suspension"  # frame_id of the three JointState streams (joint space)
 
 # key: (check, meaning); check "pos" > 0, "nonneg" >= 0, "finite" any finite number
 _SCALARS = {

@@ -10,20 +10,10 @@ import sys
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
+from cab_plant.params import IMUS, STATE_FRAME
 from cab_plant.plant_node_cdr import ClockCdr, ImuCdr, JointStateCdr, stamp_bytes
 from cabrig_common import names, qos
 from cabrig_common.plausibility import LIMITS
-
-# model IMU key -> (topic, frame_id). Each frame is fixed to its body (cab or chassis) at the
-# sensor's mounting point, axes parallel to the body's REP-103 axes (x forward, y left, z up).
-IMUS = {
-    "b_pillar": (names.IMU_B_PILLAR, "cab_imu_b_pillar"),
-    "floor_front_right": (names.IMU_FLOOR_FRONT_RIGHT, "cab_imu_floor_front_right"),
-    "cab_cog": (names.IMU_CAB_COG, "cab_imu_cog"),
-    "chassis_cog": (names.IMU_CHASSIS_COG, "chassis_imu_cog"),
-    "front_axle": (names.IMU_FRONT_AXLE, "chassis_imu_front_axle"),
-}
-STATE_FRAME = "cab_suspension"  # frame_id of the three JointState streams (joint space)
 
 
 class InvalidInput(ValueError):

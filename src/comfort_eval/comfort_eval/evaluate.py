@@ -57,14 +57,12 @@ class EvalError(Exception):
 
 
 def _imu_columns(role: str):
-    def reduce(raws):
-        d = columns.decode_imu(raws)
+    """decoded Imu batch (columns.decode_imu) -> (stamps, the columns `role` keeps)."""
+    def reduce(d):
         acc, q = d["linear_acceleration"], d["orientation"]
         if role == "vibration":
             return d["stamp_ns"], {"acc": acc}
-        if role == "floor":
-            return d["stamp_ns"], {"acc_y": acc[:, 1]}
-        if role == "axle":
+        if role in ("floor", "axle"):
             return d["stamp_ns"], {"acc_y": acc[:, 1]}
         norm = np.linalg.norm(q, axis=1)
         if np.any(~(np.abs(norm - 1.0) < 0.01)):  # also NaN
@@ -75,15 +73,15 @@ def _imu_columns(role: str):
         roll, pitch = roll_pitch(q)  # cab / chassis CoG: attitude as two float32 columns
         return d["stamp_ns"], {"roll": roll, "pitch": pitch, "acc_y": acc[:, 1]}
 
-    return reduce
+    return columns.decode_imu, reduce
 
 
 def _joint_columns(joints, fields):
-    def reduce(raws):
-        d = columns.decode_joint_state(raws, joints, fields)
+    """decoded JointState batch -> (stamps, the fields)."""
+    def reduce(d):
         return d["stamp_ns"], {f: d[f] for f in fields}
 
-    return reduce
+    return lambda raws: columns.decode_joint_state(raws, joints, fields), reduce
 
 
 @dataclass
@@ -108,8 +106,8 @@ class _Accumulator:
     """Batches raw messages of one topic, decodes them into arrays preallocated for the
     topic's message count (from the bag's summary; grown if the summary was short)."""
 
-    def __init__(self, topic, reduce, capacity: int, keep_log=False):
-        self.topic, self.reduce, self.keep_log = topic, reduce, keep_log
+    def __init__(self, topic, reader, capacity: int, keep_log=False):
+        self.topic, (self.decode, self.reduce), self.keep_log = topic, reader, keep_log
         self.capacity = max(1, capacity)
         self.pending: list = []
         self.stamps = np.empty(self.capacity, np.int64)
@@ -137,10 +135,19 @@ class _Accumulator:
         if not self.pending:
             return
         try:
-            stamps, cols = self.reduce(self.pending)
+            decoded = self.decode(self.pending)
         except (columns.LayoutError, ValueError, IndexError) as exc:
             raise EvalError(f"{where}: {self.topic}: cannot decode ({exc})") from None
-        n, i0 = len(self.pending), self.count
+        self.put(decoded, where)
+        self.pending = []
+
+    def put(self, decoded: dict, where):
+        """Keep the columns of a decoded batch (stamp_ns and the decoded fields)."""
+        try:
+            stamps, cols = self.reduce(decoded)
+        except (columns.LayoutError, ValueError, IndexError) as exc:
+            raise EvalError(f"{where}: {self.topic}: cannot decode ({exc})") from None
+        n, i0 = len(stamps), self.count
         self._grow(i0 + n)
         for name, v in cols.items():
             bad = ~np.isfinite(v)
@@ -155,7 +162,6 @@ class _Accumulator:
             self.cols[name][i0 : i0 + n] = v
         self.stamps[i0 : i0 + n] = stamps
         self.count += n
-        self.pending = []
 
     def series(self, where, t0_ns) -> Series:
         stamps = self.stamps[: self.count]
@@ -207,16 +213,7 @@ def load_run(path, imu_topic: str = N.IMU_B_PILLAR, progress=None) -> RunData:
             raise EvalError(f"{where}: {topic} is {bag.topics[topic]}, expected {ty}")
     if bag.counts.get(imu_topic, 0) == 0:
         raise EvalError(f"{where}: no messages on the IMU topic {imu_topic}")
-    reducers = {
-        imu_topic: _imu_columns("vibration"),
-        N.IMU_FLOOR_FRONT_RIGHT: _imu_columns("floor"),
-        N.IMU_CAB_COG: _imu_columns("cog"),
-        N.IMU_CHASSIS_COG: _imu_columns("cog"),
-        N.IMU_FRONT_AXLE: _imu_columns("axle"),
-        N.DAMPER_APPLIED: _joint_columns(N.CORNERS, ("position", "velocity", "effort")),
-        N.END_STOPS: _joint_columns(N.CORNERS, ("effort",)),
-        N.STEERING: _joint_columns(N.STEERING_NAMES, ("position",)),
-    }
+    reducers = _readers(imu_topic)
     acc = {t: _Accumulator(t, reducers[t], bag.counts[t], keep_log=t == imu_topic)
            for t in wanted if t != N.CONTROLLER_ACTIVE and bag.counts.get(t, 0) > 0}
     active = []  # (log_ns, name)
@@ -236,6 +233,27 @@ def load_run(path, imu_topic: str = N.IMU_B_PILLAR, progress=None) -> RunData:
         raise EvalError(str(exc)) from None
     for a in acc.values():
         a.flush(where)
+    run = _finish(where, imu_topic, acc, active)
+    if progress:
+        progress(1.0, (bag.end_ns - bag.start_ns) * 1e-9)
+    return run
+
+
+def _readers(imu_topic: str) -> dict:
+    """topic -> (decode raw messages, reduce the decoded batch to the columns kept)."""
+    return {
+        imu_topic: _imu_columns("vibration"),
+        N.IMU_FLOOR_FRONT_RIGHT: _imu_columns("floor"),
+        N.IMU_CAB_COG: _imu_columns("cog"),
+        N.IMU_CHASSIS_COG: _imu_columns("cog"),
+        N.IMU_FRONT_AXLE: _imu_columns("axle"),
+        N.DAMPER_APPLIED: _joint_columns(N.CORNERS, ("position", "velocity", "effort")),
+        N.END_STOPS: _joint_columns(N.CORNERS, ("effort",)),
+        N.STEERING: _joint_columns(N.STEERING_NAMES, ("position",)),
+    }
+
+
+def _finish(where: str, imu_topic: str, acc: dict, active: list) -> RunData:
     t0_ns = int(acc[imu_topic].stamps[0])
     series = {t: None for t in (imu_topic, *_TOPICS) if t != N.CONTROLLER_ACTIVE}
     for topic, a in acc.items():
@@ -244,11 +262,29 @@ def load_run(path, imu_topic: str = N.IMU_B_PILLAR, progress=None) -> RunData:
     if imu.t.size < 2:
         raise EvalError(f"{where}: {imu_topic} has {imu.t.size} sample; need at least 2")
     switches = _switch_times(active, acc[imu_topic].log[: imu.t.size], imu, t0_ns)
-    del acc
     fs, series[imu_topic] = _uniform(imu)
-    if progress:
-        progress(1.0, (bag.end_ns - bag.start_ns) * 1e-9)
     return RunData(where, imu_topic, fs, series, switches)
+
+
+def run_from_arrays(name: str, decoded: dict, active: list,
+                    imu_topic: str = N.IMU_B_PILLAR) -> RunData:
+    """The RunData that `load_run` makes of a bag holding these messages, from arrays: decoded
+    {topic: what columns.decode_imu / decode_joint_state give for all its messages}, the log
+    time of each message = its stamp (the recorder's default), and `active` [(log_ns, name)]
+    of /cab/controller/active. For in-process runs (cabrig_study.engine)."""
+    if imu_topic not in decoded or decoded[imu_topic]["stamp_ns"].size == 0:
+        raise EvalError(f"{name}: no messages on the IMU topic {imu_topic}")
+    readers = _readers(imu_topic)
+    acc = {}
+    for topic, d in decoded.items():
+        n = d["stamp_ns"].size
+        if topic not in readers or n == 0:
+            continue
+        a = acc[topic] = _Accumulator(topic, readers[topic], n, keep_log=topic == imu_topic)
+        a.put(d, name)
+        if a.keep_log:
+            a.log = d["stamp_ns"]
+    return _finish(name, imu_topic, acc, active)
 
 
 def _uniform(s: Series) -> tuple[float, Series]:

@@ -24,9 +24,8 @@ from cabrig_common.params import ConfigError, Param, ParamSet, in_range, one_of
 from cabrig_common.plausibility import Implausible, check_steps
 from cabrig_common.vehicle import declare_vehicle, load_vehicle
 
-from .scenarios import SCENARIOS, build
+from .scenarios import SAMPLE_BLOCK, SCENARIOS, build
 
-BLOCK = 400  # steps computed at once (1 s)
 VEHICLE_PREFIXES = ("chassis.", "axle_front.")
 # Options that come from the node's own parameters or the vehicle description, not per scenario.
 NODE_OWN = {"road_length", "wheelbase", "track_width"}
@@ -142,12 +141,10 @@ class RoadRigNode(CabrigNode):
 
     # ---- samples -------------------------------------------------------------------------
     def _samples(self, k: int):
-        """(z (4,), zdot (4,), steering) of step k, computed a block of BLOCK steps at a time."""
-        start = k - k % BLOCK
+        """(z (4,), zdot (4,), steering) of step k, computed a block of steps at a time."""
+        start = k - k % SAMPLE_BLOCK
         if start != self._block_start:
-            t = np.arange(start, start + BLOCK) * (names.DT_NS * 1e-9)
-            z, zdot = self.scenario.posts(t)
-            self._block = (z, zdot, self.scenario.steering(t))
+            self._block = self.scenario.block(start)
             self._block_start = start
         z, zdot, steer = self._block
         i = k - start

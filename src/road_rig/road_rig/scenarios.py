@@ -19,12 +19,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cabrig_common.names import DT_NS
+
 from . import coherence, iso8608, obstacles
 from .manoeuvres import single_lane_change
 from .sweep import PATTERNS, SineSweep
 from .tracks import FourPost, RoadTracks, envelope
 
 KMH = 1.0 / 3.6
+SAMPLE_BLOCK = 400  # lockstep steps whose road samples are computed at once (1 s)
 GRID_DX = 0.02  # m, spacing of the track grid (Nyquist 25 cycles/m, far above the ISO band)
 ROAD_MAPPING = {"less": "A", "badly": "C"}
 """The ISO 8608 class each of the thesis's less and badly maintained roads lies in."""
@@ -259,6 +262,17 @@ class Scenario:
             return np.zeros(t.size)
         o = self.options
         return single_lane_change(t, o["amplitude"], o["cycle"], o["t_start"])
+
+    def block(self, start: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The lockstep samples of steps start ... start + SAMPLE_BLOCK - 1 (t = k DT_NS ns):
+        posts z, zdot (SAMPLE_BLOCK, 4) and steering (SAMPLE_BLOCK,). The road rig computes
+        its samples a block at a time from steps that are multiples of SAMPLE_BLOCK; the
+        offline twin uses the same blocks, so both get the same numbers to the last bit."""
+        if start % SAMPLE_BLOCK:
+            raise ValueError(f"block start {start} is not a multiple of {SAMPLE_BLOCK}")
+        t = np.arange(start, start + SAMPLE_BLOCK) * (DT_NS * 1e-9)
+        z, zdot = self.posts(t)
+        return z, zdot, self.steering(t)
 
     def axle_positions(self, t) -> tuple[np.ndarray, np.ndarray]:
         """Road distance (m) of the front and rear axle at t (s) (x = speed t, rear x - L)."""
