@@ -20,9 +20,8 @@ from cab_plant.plant_node_cdr import (
     stamp_bytes,
 )
 from cab_plant.plant_node_io import IMUS, InvalidInput, JointReader
-from cab_plant.plant_node_params import imu_covariance
 from cab_plant.plant_node_road import RoadBuffer
-from cab_plant.truck import NOISE_SCALE
+from cab_plant.truck import NOISE_SCALE, imu_covariance
 from cabrig_common import names
 from cabrig_common.msgs import joint_state
 

@@ -19,9 +19,9 @@ from sensor_msgs.msg import JointState
 
 from cab_plant.plant_node_cdr import JointStateData, JointStateParser, MalformedCdr
 from cab_plant.plant_node_io import InvalidInput, JointReader, PlantPublisher
-from cab_plant.plant_node_params import HELP, PARAMS, VEHICLE_PREFIXES, imu_covariance
+from cab_plant.plant_node_params import HELP, PARAMS, VEHICLE_PREFIXES
 from cab_plant.plant_node_road import RoadBuffer, road_input
-from cab_plant.truck import RoadInput, TruckModel
+from cab_plant.truck import RoadInput, TruckModel, imu_covariance
 from cabrig_common import diagnostics as dg
 from cabrig_common import names, qos
 from cabrig_common.msgs import to_ns

@@ -4,8 +4,6 @@ import textwrap
 
 from cab_plant.hardware import KINDS
 from cab_plant.params import CONFIGURATIONS
-from cab_plant.plant_node_io import IMUS
-from cab_plant.truck import NOISE_SCALE
 from cabrig_common.params import Param, duration, in_range, integer, one_of
 from cabrig_common.plausibility import HORIZON_S
 
@@ -100,16 +98,3 @@ def _help() -> str:
 
 
 HELP = _help()
-
-
-def imu_covariance(sensor_noise: float) -> dict:
-    """Covariances (row-major 3x3) of each IMU's fields as sensor_msgs/Imu carries them: the
-    variance of the white noise the truck model adds (accelerometer sigma = sensor_noise m/s^2,
-    gyro sigma scaled by cab_plant.truck.NOISE_SCALE) on the diagonal, independent axes. The
-    orientation is exact (variance 0); with sensor_noise = 0 every signal is exact."""
-    var_a = (sensor_noise * NOISE_SCALE["acc"]) ** 2
-    var_w = (sensor_noise * NOISE_SCALE["gyro"]) ** 2
-    cov = {"orientation": [0.0] * 9,
-           "angular_velocity": [var_w, 0.0, 0.0, 0.0, var_w, 0.0, 0.0, 0.0, var_w],
-           "linear_acceleration": [var_a, 0.0, 0.0, 0.0, var_a, 0.0, 0.0, 0.0, var_a]}
-    return dict.fromkeys(IMUS, cov)

@@ -14,7 +14,7 @@ import numpy as np
 from cab_plant import kernel
 from cab_plant.core import COLUMNS, DT, IMU_COLUMNS, Core, channels
 from cab_plant.hardware import check_kind
-from cab_plant.params import truck_params
+from cab_plant.params import IMUS, truck_params
 
 
 @dataclass
@@ -65,6 +65,19 @@ class SensorFrame:
 
 # noise standard deviations per unit of `sensor_noise` (which is the accelerometer sigma, m/s^2)
 NOISE_SCALE = {"acc": 1.0, "gyro": 0.01, "pos": 1e-3, "vel": 1e-2, "force": 10.0}
+
+
+def imu_covariance(sensor_noise: float) -> dict:
+    """Covariances (row-major 3x3) of each IMU's fields as sensor_msgs/Imu carries them: the
+    variance of the white noise the truck model adds (accelerometer sigma = sensor_noise m/s^2,
+    gyro sigma scaled by cab_plant.truck.NOISE_SCALE) on the diagonal, independent axes. The
+    orientation is exact (variance 0); with sensor_noise = 0 every signal is exact."""
+    var_a = (sensor_noise * NOISE_SCALE["acc"]) ** 2
+    var_w = (sensor_noise * NOISE_SCALE["gyro"]) ** 2
+    cov = {"orientation": [0.0] * 9,
+           "angular_velocity": [var_w, 0.0, 0.0, 0.0, var_w, 0.0, 0.0, 0.0, var_w],
+           "linear_acceleration": [var_a, 0.0, 0.0, 0.0, var_a, 0.0, 0.0, 0.0, var_a]}
+    return dict.fromkeys(IMUS, cov)
 
 
 def _noise_sigmas() -> np.ndarray:
