@@ -2,7 +2,9 @@
 
 Runs every run of the study with scripts/rig.sh (lockstep, two at a time by default) into
 `<out>/<study>/<scenario>__<preset>__s<seed>/`, evaluates the bags with comfort_eval.evaluate
-and writes `<out>/<study>/report/` (report.md, results.json, PNG plots).
+and writes `<out>/<study>/report/` (report.md, results.json, PNG plots). `--engine offline`
+runs the same cases through the offline twin (cabrig_study.engine) instead: the same results,
+in a fraction of the time, without bags.
 """
 
 import argparse
@@ -17,7 +19,7 @@ from road_rig.scenarios import ROAD_MAPPING
 
 from . import plan
 from .report import comfort_table, write_report
-from .results import evaluate_study
+from .results import evaluate_study, simulate_study
 from .runner import repo_root, run_all
 
 DESCRIPTION = __doc__.split("\n\n")[0]
@@ -69,6 +71,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--roads", type=_list, help="comma list of comfort roads (default less,badly)")
     p.add_argument("--controllers", type=_list,
                    help="comma list of presets instead of the default's (passive is always run)")
+    p.add_argument("--engine", choices=("graph", "offline"), default="graph",
+                   help="graph (default): every run through scripts/rig.sh and its bag; "
+                   "offline: the same runs through the offline twin (cabrig_study.engine), "
+                   "the same results, no bags")
     p.add_argument("--rerun", action="store_true", help="record every run anew")
     p.add_argument("--report-only", action="store_true",
                    help="only evaluate the recorded bags and write the report")
@@ -108,6 +114,9 @@ def main(argv=None) -> int:
             raise ValueError("--jobs must be >= 1")
         if a.duration is not None and not a.duration > 0:
             raise ValueError("--duration must be > 0")
+        if a.engine == "offline" and (a.report_only or a.rerun):
+            raise ValueError("--report-only and --rerun are for the graph's bags; the offline "
+                             "engine records none")
     except ValueError as exc:
         print(f"cabrig_study: error: {exc}", file=sys.stderr)
         return 2
@@ -120,11 +129,14 @@ def main(argv=None) -> int:
     t0 = time.monotonic()
     walls = {}
     try:
-        if not a.report_only:
-            walls = run_all(runs, study_dir, jobs=a.jobs, rerun=a.rerun)
+        if a.engine == "offline":
+            results = simulate_study(runs, study_dir, jobs=a.jobs)
+        else:
+            if not a.report_only:
+                walls = run_all(runs, study_dir, jobs=a.jobs, rerun=a.rerun)
+            print("study: evaluating the bags", flush=True)
+            results = evaluate_study(runs, study_dir, jobs=a.jobs)
         run_s = time.monotonic() - t0
-        print("study: evaluating the bags", flush=True)
-        results = evaluate_study(runs, study_dir, jobs=a.jobs)
     except (RuntimeError, ValueError, OSError, EvalError) as exc:
         print(f"cabrig_study: error: {exc}", file=sys.stderr)
         return 1
@@ -136,10 +148,13 @@ def main(argv=None) -> int:
     notes = [
         f"Study `{name}`, {datetime.now(UTC):%Y-%m-%d %H:%M} UTC: {len(runs)} runs "
         f"({sim_s:g} s of simulated road; seeds {', '.join(map(str, seeds(a)))} on the random "
-        "roads, the first on the deterministic scenarios) through the cabrig node graph in "
-        f"lockstep (scripts/rig.sh), {a.jobs} at a time"
-        + (f"; recording {run_s:.0f} s wall ({sim_s / run_s:.2f}x real time overall)."
-           if walls and run_s > 0 else "; report from the recorded bags."),
+        "roads, the first on the deterministic scenarios) "
+        + (f"through the offline twin (cabrig_study.engine, the node graph's lockstep protocol "
+           f"in process), {run_s:.0f} s wall ({sim_s / max(run_s, 1e-9):.0f}x real time)."
+           if a.engine == "offline" else
+           f"through the cabrig node graph in lockstep (scripts/rig.sh), {a.jobs} at a time"
+           + (f"; recording {run_s:.0f} s wall ({sim_s / run_s:.2f}x real time overall)."
+              if walls and run_s > 0 else "; report from the recorded bags.")),
         "",
         "The thesis simulated a full Adams/Car truck with FTire tyres, a flexible frame, cab "
         "bushings and lateral dampers; cabrig's truck is a smaller multi-body model with "

@@ -27,9 +27,9 @@ def _evaluate(args):
     return evaluate_bag(str(bag), baseline_av=baseline_av)
 
 
-def evaluate_study(runs: list[Run], study_dir: Path, jobs: int = 2) -> list[dict]:
-    """One result per run, in the order of `runs`. Every (scenario, seed) needs its passive
-    run."""
+def _pairs(runs: list[Run]) -> tuple[list[Run], list[Run]]:
+    """(the passive run of every (scenario, seed), the other runs); ValueError when a
+    (scenario, seed) lacks its passive run."""
     by_road: dict[tuple, list[Run]] = {}
     for r in runs:
         by_road.setdefault((r.scenario, r.seed), []).append(r)
@@ -37,31 +37,58 @@ def evaluate_study(runs: list[Run], study_dir: Path, jobs: int = 2) -> list[dict
                if BENCHMARK not in {r.controller for r in rs}]
     if missing:
         raise ValueError(f"no {BENCHMARK} benchmark run for {', '.join(missing)}")
+    base_runs = [next(r for r in rs if r.controller == BENCHMARK) for rs in by_road.values()]
+    return base_runs, [r for r in runs if r.controller != BENCHMARK]
+
+
+def evaluate_study(runs: list[Run], study_dir: Path, jobs: int = 2) -> list[dict]:
+    """One result per run, in the order of `runs`, from the bags in `study_dir`. Every
+    (scenario, seed) needs its passive run."""
+    base_runs, others = _pairs(runs)
     absent = [r.name for r in runs if not (study_dir / r.name / "metadata.yaml").is_file()]
     if absent:
         raise ValueError(f"{len(absent)} run(s) not recorded in {study_dir}: "
                          f"{', '.join(absent)} (run the study without --report-only)")
     with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
-        base_runs = [next(r for r in rs if r.controller == BENCHMARK) for rs in by_road.values()]
-        bases = dict(zip([(r.scenario, r.seed) for r in base_runs],
-                         pool.map(_evaluate, [(study_dir / r.name, None) for r in base_runs]),
-                         strict=True))
-        others = [r for r in runs if r.controller != BENCHMARK]
-        evaluated = dict(zip([r.name for r in others], pool.map(
-            _evaluate, [(study_dir / r.name, bases[r.scenario, r.seed]["av"]) for r in others]),
-            strict=True))
+        bases = list(pool.map(_evaluate, [(study_dir / r.name, None) for r in base_runs]))
+        base_av = {(r.scenario, r.seed): b["av"] for r, b in zip(base_runs, bases, strict=True)}
+        evaluated = list(pool.map(
+            _evaluate, [(study_dir / r.name, base_av[r.scenario, r.seed]) for r in others]))
+    return study_results(runs, base_runs + others, bases + evaluated)
 
-    def record(r):
-        return bases[r.scenario, r.seed] if r.controller == BENCHMARK else evaluated[r.name]
 
-    short = [f"{r.name} ({record(r)['duration_s']:.3f} s)" for r in runs
-             if abs(record(r)["duration_s"] - r.duration_s) > DURATION_TOL_S]
+def simulate_study(runs: list[Run], study_dir: Path, jobs: int = 2) -> list[dict]:
+    """The results `evaluate_study` gives for the graph's bags of `runs`, from the offline
+    twin (cabrig_study.engine; no bags): the same cases, the same records."""
+    from .engine import Case, simulate
+
+    base_runs, others = _pairs(runs)
+
+    def cases(rs):
+        return [Case(r.scenario, r.controller, seed=r.seed, duration=r.duration_s,
+                     hardware=r.hardware, name=r.name) for r in rs]
+
+    bases = simulate(cases(base_runs), workers=jobs)
+    base_av = {(r.scenario, r.seed): b["av"] for r, b in zip(base_runs, bases, strict=True)}
+    evaluated = simulate(cases(others), workers=jobs,
+                         baseline_av=[base_av[r.scenario, r.seed] for r in others])
+    for r, rec in zip(base_runs + others, bases + evaluated, strict=True):
+        rec["bag"] = str(study_dir / r.name)   # where the graph's bag of the run would be
+    return study_results(runs, base_runs + others, bases + evaluated)
+
+
+def study_results(runs: list[Run], evaluated_runs: list[Run], records: list[dict]) -> list[dict]:
+    """The study's results in the order of `runs` from the evaluator's records of
+    `evaluated_runs`; ValueError for a run shorter or longer than planned."""
+    by_name = {r.name: rec for r, rec in zip(evaluated_runs, records, strict=True)}
+    short = [f"{r.name} ({by_name[r.name]['duration_s']:.3f} s)" for r in runs
+             if abs(by_name[r.name]["duration_s"] - r.duration_s) > DURATION_TOL_S]
     if short:
         raise ValueError(f"bags not of their planned duration (run them again): "
                          f"{', '.join(short)}")
     results = []
     for r in runs:
-        rec = dict(record(r))
+        rec = dict(by_name[r.name])
         if r.controller == BENCHMARK:
             rec["change_pct"] = 100.0 * (rec["av"] / rec["av"] - 1.0)
         rec.update(run=r.name, scenario=r.scenario, preset=r.controller, hardware=r.hardware,

@@ -23,13 +23,19 @@ def _one(args) -> dict:
 
 
 def simulate(cases, *, workers: int | None = None, progress: bool = True, bag_dir=None,
-             baseline_av: float | None = None) -> list[dict]:
+             baseline_av=None) -> list[dict]:
     """Run every Case; per case the `runs[]` record of `comfort_eval report --json` (same keys,
     same numbers as for the graph's bag of that case; "bag" = the bag written under `bag_dir`,
     else the case's label). workers: processes (default: one per core, at most one per case;
     1 = in this process). progress: a line per finished case on stderr. baseline_av: the av
-    that `change_pct` refers to (None: null, as without --baseline)."""
+    that `change_pct` refers to (None: null, as without --baseline), one for all cases or a
+    sequence of one per case."""
     cases = check_cases(cases)
+    if baseline_av is None or isinstance(baseline_av, (int, float)):
+        baseline_av = [baseline_av] * len(cases)
+    baseline_av = list(baseline_av)
+    if len(baseline_av) != len(cases):
+        raise ValueError(f"{len(baseline_av)} baseline_av values for {len(cases)} cases")
     if bag_dir is not None:
         taken = [c.label for c in cases]
         if len(set(taken)) != len(taken):
@@ -41,7 +47,7 @@ def simulate(cases, *, workers: int | None = None, progress: bool = True, bag_di
         workers = min(len(cases), os.cpu_count() or 1)
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers = {workers!r} must be an integer >= 1")
-    jobs = [(c, bag_dir, baseline_av) for c in cases]
+    jobs = [(c, bag_dir, b) for c, b in zip(cases, baseline_av, strict=True)]
     t0 = time.monotonic()
     results = []
 

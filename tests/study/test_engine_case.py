@@ -1,0 +1,65 @@
+"""cabrig_study.engine: bad input is refused on construction, before anything runs; the
+defaults are rig.sh's; a run is deterministic and its bag evaluates to its record."""
+
+import math
+
+import pytest
+
+from cabrig_study.engine import Case, simulate
+from comfort_eval.evaluate import evaluate_bag
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    ({"preset": "skyhook_best"}, "unknown controller preset 'skyhook_best'"),
+    ({"scenario": "autobahn"}, "unknown scenario 'autobahn'"),
+    ({"preset": "lqr_q10", "gains": {"q_scale": -1.0}}, "q_scale must be > 0"),
+    ({"preset": "skyhook_active_c20", "gains": {"c_sky": 1e9}}, "c_sky must be >= 0 and <= 1e+07"),
+    ({"preset": "skyhook_active_c20", "gains": {"q_scale": 1.0}}, "unknown gain 'q_scale'"),
+    ({"hardware": "magic"}, "hardware 'magic'"),
+    ({"hardware": ("active", "rubber")}, "hardware ('active', 'rubber')"),
+    ({"duration": -1.0}, "duration must be in (0, 3600] s"),
+    ({"seed": -2}, "seed must be an integer >= 0"),
+    ({"vehicle": {"cab.mass_typo": 1.0}}, "unknown vehicle key(s) cab.mass_typo"),
+    ({"road": {"depth": 0.1}}, "unknown option(s) depth for less"),
+    ({"switches": ((1.0, "lqr_q10"),)}, "not one of the controllers"),
+    ({"controllers": ("lqr_q10",), "switches": ((30.0, "lqr_q10"),)}, "not in [0, duration)"),
+    ({"fallback": "lqr_q10"}, "fallback 'lqr_q10' is not one of the controllers"),
+    ({"sensor_noise": math.nan}, "sensor_noise must be finite"),
+])
+def test_bad_cases_are_refused(kwargs, words):
+    args = {"scenario": "less", **kwargs}
+    with pytest.raises(ValueError) as exc:
+        Case(**args)
+    assert words in str(exc.value)
+
+
+def test_no_cases_and_bad_workers():
+    with pytest.raises(ValueError, match="no cases"):
+        simulate([])
+    with pytest.raises(ValueError, match="not cabrig_study.engine.Case"):
+        simulate(["less"])
+    with pytest.raises(ValueError, match="workers"):
+        simulate([Case("less", duration=0.1)], workers=0)
+
+
+def test_rig_sh_defaults():
+    c = Case("long_dip", "skyhook_semi_c5")
+    assert c.duration_s == 5.0 and c.hardware_pair == ("semi_active", "semi_active")
+    assert c.vehicle_configuration == "rig" and c.fallback_name == "skyhook_semi_c5"
+    assert Case("lane_change_1s").vehicle_configuration == "driving"
+    assert Case("less", "lqr_q10", controllers=("passive",)).fallback_name == "passive"
+    assert c.plant_speed == pytest.approx(70 / 3.6)   # plant_node's default: rig.sh passes
+    assert c.road_scenario(c.vehicle_dict()).speed == pytest.approx(40 / 3.6)  # no --speed
+
+
+def test_deterministic_and_the_bag_is_the_record(tmp_path):
+    case = Case("badly", "modal_semi_h10_r10_p5", seed=5, duration=1.0, sensor_noise=0.05,
+                sensor_latency_steps=2, noise_seed=7)
+    (a,) = simulate([case], bag_dir=tmp_path, progress=False)
+    (b,) = simulate([case], progress=False, workers=1)
+    assert a["av"] == b["av"] and a["damper"] == b["damper"]
+    back = evaluate_bag(tmp_path / case.label)
+    assert back == a
+    other = simulate([Case("badly", "modal_semi_h10_r10_p5", seed=5, duration=1.0)],
+                     progress=False)[0]
+    assert other["av"] != a["av"]   # the noise reaches the controller and the record
