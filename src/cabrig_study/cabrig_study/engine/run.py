@@ -6,9 +6,14 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from comfort_eval.evaluate import evaluate_run, run_from_arrays
+
+from .batch import batchable, group_key, run_batch
 from .case import Case, check_cases
 from .loop import run_case
 from .topics import evaluate_recording
+
+BATCH = 128  # variants a process steps at once (memory: about 3 MB per variant and 20 s)
 
 
 def _one(args) -> dict:
@@ -20,6 +25,40 @@ def _one(args) -> dict:
         bag = str(Path(bag_dir) / case.label)
         write_bag(rec, bag)
     return evaluate_recording(rec, bag, baseline_av)
+
+
+def _single(args) -> list[dict]:
+    return [_one(args)]
+
+
+def _batch(args) -> list[dict]:
+    cases, baselines, threads = args
+    if threads:
+        import numba
+        numba.set_num_threads(threads)
+    return [evaluate_run(run_from_arrays(c.label, d, [(0, c.preset)]), b)
+            for c, d, b in zip(cases, run_batch(cases), baselines, strict=True)]
+
+
+def _plan(cases: list[Case], baselines: list, bag_dir, workers: int) -> list[tuple]:
+    """Jobs: (indices, function, argument): batched groups (without bags) split into at least
+    `workers` parts, the rest one case per job."""
+    groups: dict = {}
+    single = []
+    for i, c in enumerate(cases):
+        if bag_dir is None and batchable(c):
+            groups.setdefault(group_key(c), []).append(i)
+        else:
+            single.append(i)
+    jobs = []
+    threads = 1 if workers > 1 else 0
+    for idx in groups.values():
+        parts = max(-(-len(idx) // BATCH), min(workers, len(idx)))
+        for part in (idx[j::parts] for j in range(parts)):
+            jobs.append((part, _batch, ([cases[i] for i in part], [baselines[i] for i in part],
+                                        threads)))
+    jobs += [([i], _single, (cases[i], bag_dir, baselines[i])) for i in single]
+    return jobs
 
 
 def simulate(cases, *, workers: int | None = None, progress: bool = True, bag_dir=None,
@@ -47,22 +86,31 @@ def simulate(cases, *, workers: int | None = None, progress: bool = True, bag_di
         workers = min(len(cases), os.cpu_count() or 1)
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers = {workers!r} must be an integer >= 1")
-    jobs = [(c, bag_dir, b) for c, b in zip(cases, baseline_av, strict=True)]
+    jobs = _plan(cases, baseline_av, bag_dir, workers)
     t0 = time.monotonic()
-    results = []
+    results: list = [None] * len(cases)
+    finished = 0
 
-    def done(rec, case: Case):
-        results.append(rec)
+    def done(idx, records):
+        nonlocal finished
+        for i, rec in zip(idx, records, strict=True):
+            results[i] = rec
+        finished += len(idx)
         if progress:
-            wall = time.monotonic() - t0
-            print(f"engine: {len(results)}/{len(cases)} {case.label}: av {rec['av']:.4f} m/s^2 "
-                  f"({wall:.1f} s wall)", file=sys.stderr, flush=True)
+            last = cases[idx[-1]]
+            print(f"engine: {finished}/{len(cases)} {last.label}: av {records[-1]['av']:.4f} "
+                  f"m/s^2 ({time.monotonic() - t0:.1f} s wall)", file=sys.stderr, flush=True)
 
-    if workers == 1 or len(cases) == 1:
-        for job in jobs:
-            done(_one(job), job[0])
+    if workers == 1 or len(jobs) == 1:
+        for idx, fn, arg in jobs:
+            done(idx, fn(arg))
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            for job, rec in zip(jobs, pool.map(_one, jobs), strict=True):
-                done(rec, job[0])
+            futures = [(idx, pool.submit(_call, fn, arg)) for idx, fn, arg in jobs]
+            for idx, fut in futures:
+                done(idx, fut.result())
     return results
+
+
+def _call(fn, arg):
+    return fn(arg)
