@@ -21,12 +21,14 @@ def main() -> None:
     p.add_argument("--workers", type=int, default=os.cpu_count())
     a = p.parse_args()
     simulate([Case("less", "skyhook_semi_c5", duration=0.5)], progress=False)  # kernels loaded
-    for preset in ("skyhook_semi_c5", "lqr_q10"):
+    for preset, standby, what in (("skyhook_semi_c5", (), "compiled loop"),
+                                  ("lqr_q10", (), "compiled loop"),
+                                  ("lqr_q10", ("passive",), "with the mux and a hot standby")):
         t0 = time.monotonic()
-        simulate([Case("less", preset, seed=1, duration=a.duration, controllers=("passive",))],
+        simulate([Case("less", preset, seed=1, duration=a.duration, controllers=standby)],
                  progress=False, workers=1)
         wall = time.monotonic() - t0
-        print(f"one case ({preset}, {a.duration:g} s, mux and laws per step): "
+        print(f"one case ({preset}, {a.duration:g} s, {what}, evaluated): "
               f"{wall:.2f} s wall, {a.duration / wall:.1f}x real time")
     c_sky = np.geomspace(500.0, 20e3, a.variants)
     cases = [Case("less", "skyhook_semi_c5", seed=i % 8, duration=a.duration,

@@ -63,3 +63,23 @@ def test_deterministic_and_the_bag_is_the_record(tmp_path):
     other = simulate([Case("badly", "modal_semi_h10_r10_p5", seed=5, duration=1.0)],
                      progress=False)[0]
     assert other["av"] != a["av"]   # the noise reaches the controller and the record
+
+
+def test_batched_variants_are_the_protocol_loop():
+    """The compiled batch (engine.batch, one Core of N variants) against the per-step loop of
+    the graph's cores (engine.loop, what test_engine_equivalence holds against rig.sh)."""
+    from test_engine_equivalence import assert_same_record
+
+    from cabrig_study.engine.run import _one
+
+    cases = [Case("less", "skyhook_semi_c5", seed=s, duration=0.6, gains={"c_sky": 2e3 * (1 + s)})
+             for s in range(2)]
+    cases += [Case("badly", "lqr_q10", seed=s, duration=0.6, gains={"q_scale": 5.0 + s})
+              for s in range(2)]
+    cases += [Case("badly", "modal_semi_h10_r10_p5", seed=1, duration=0.6),
+              Case("lane_change_1s", "modal_active_h100_r50_p100", duration=0.6),
+              Case("less", "passive", seed=3, duration=0.6),
+              Case("long_dip", "skyhook_active_c20", duration=0.6, hardware="active")]
+    batched = simulate(cases, progress=False, workers=1)
+    for case, got in zip(cases, batched, strict=True):
+        assert_same_record(got, _one((case, None, None)), case.label)

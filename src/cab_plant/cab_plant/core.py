@@ -90,6 +90,17 @@ class Core:
         return (self._z, self._TT, self._Srel, hw.kinds, hw.P, hw.S, hw.TX, hw.TF, hw.TN,
                 self._stop)
 
+    def kernel_arrays(self) -> tuple:
+        """What cab_plant.kernel.step takes before the command (z, matrices, hardware, stops),
+        for compiled loops that step the model themselves (cabrig_study.engine.kernel)."""
+        return self._model()
+
+    def mount_velocity_matrix(self) -> np.ndarray:
+        """(NX, 8) M of variant 0: [upper_v, lower_v] = x @ M, the sensor matrix's mount
+        velocity columns (they depend on the state alone; the same row-wise sum as outputs)."""
+        cols = np.r_[COLUMNS["upper_v"], COLUMNS["lower_v"]]
+        return np.ascontiguousarray(self._Y[0][:NX, cols])
+
     def step(self, command: np.ndarray, road0: np.ndarray, road1: np.ndarray,
              failsafe: bool = False) -> None:
         """Integrate t -> t + dt. command (N, 4) N; road0/road1 (N, 9) [z (4), zdot (4),
@@ -119,16 +130,17 @@ class Core:
         return X, road, S, fs
 
     # ---------------------------------------------------------------- outputs
-    def outputs(self, snapshot: tuple | None = None) -> np.ndarray:
+    def outputs(self, snapshot: tuple | None = None, parallel: bool = True) -> np.ndarray:
         """(R, kernel.NOUT) every sensor value (layout: kernel.NOUT, channels()) of each
         variant at t, or, with a snapshot of one variant stacked over time (run()), of each
-        instant."""
+        instant. parallel=False: on this thread alone (a process per core does the rest)."""
         hw = self.hw
         if snapshot is None:
             snapshot = (self.x, self.road, hw.S, self._failsafe[hw.failsafe])
         x, road, hw_state, fs = snapshot
         out = np.empty((x.shape[0], kernel.NOUT))
-        fn = kernel.outputs_parallel if x.shape[0] > 2 * kernel.BLOCK else kernel.outputs
+        big = parallel and x.shape[0] > 2 * kernel.BLOCK
+        fn = kernel.outputs_parallel if big else kernel.outputs
         fn(x, road, hw_state, fs, self._Srel, self._Y, hw.kinds, hw.P, hw.TX, hw.TF, hw.TN,
            self._stop, G, out)
         return out

@@ -26,6 +26,7 @@ twice the standard's below ~2 Hz (0.96 instead of 0.48 at 1 Hz). This module fol
 """
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.fft import irfft, next_fast_len, rfft, rfftfreq
@@ -119,8 +120,17 @@ def weight(x, fs: float, kind) -> np.ndarray:
         return x.copy()
     nfft = next_fast_len(n + _tail_samples(fs), real=True)
     spec = rfft(x - x.mean(), nfft)
-    spec *= response(rfftfreq(nfft, 1.0 / fs), kind)
+    spec *= _grid_response(nfft, float(fs), kind)
     return irfft(spec, nfft)[:n]
+
+
+@lru_cache(maxsize=16)
+def _grid_response(nfft: int, fs: float, kind) -> np.ndarray:
+    """response() on the rfft grid of nfft points (the same for every run of a length: many
+    runs of a study or a sweep evaluate it once)."""
+    h = response(rfftfreq(nfft, 1.0 / fs), kind)
+    h.setflags(write=False)
+    return h
 
 
 def fir(kind, fs: float, taps: int = 8192, delay: int = 64) -> np.ndarray:

@@ -11,6 +11,7 @@ ValueError on construction, before anything runs.
 
 import math
 from dataclasses import dataclass, field
+from functools import cache
 
 from cab_controller.laws import make_law
 from cab_controller.presets import PRESETS
@@ -24,6 +25,7 @@ from ..rigargs import default_configuration, default_hardware
 PLANT_SPEED = 70 / 3.6  # m/s, plant_node's default speed (rig.sh passes --speed to it alone)
 MAX_DURATION_S = 3600.0
 CROSSFADE_S = 0.05  # damper_mux's crossfade_time default
+_packaged_vehicle = cache(load_vehicle)  # the YAML parsed once per process (~0.3 s)
 
 
 def _number(v) -> bool:
@@ -112,7 +114,7 @@ class Case:
     def _check_models(self) -> list[str]:
         """The vehicle overrides, the scenario options and the gains, by the cores' own
         checks."""
-        base = load_vehicle()
+        base = _packaged_vehicle()
         unknown = sorted(set(self.vehicle) - set(base))
         if unknown:
             return [f"unknown vehicle key(s) {', '.join(unknown)} (dotted vehicle.yaml names)"]
@@ -170,7 +172,7 @@ class Case:
         return float(f"{self.speed:g}") if self.speed is not None else PLANT_SPEED
 
     def vehicle_dict(self) -> dict:
-        return {**load_vehicle(), **self.vehicle}
+        return {**_packaged_vehicle(), **self.vehicle}
 
     def road_scenario(self, vehicle: dict):
         """The road rig's scenario (road_rig_node: vehicle wheelbase and track width)."""

@@ -4,6 +4,7 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 
 from comfort_eval.evaluate import evaluate_run, run_from_arrays
@@ -105,7 +106,8 @@ def simulate(cases, *, workers: int | None = None, progress: bool = True, bag_di
         for idx, fn, arg in jobs:
             done(idx, fn(arg))
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        # spawn: the compiled kernels' OpenMP threads (outputs_parallel) forbid fork
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
             futures = [(idx, pool.submit(_call, fn, arg)) for idx, fn, arg in jobs]
             for idx, fut in futures:
                 done(idx, fut.result())
