@@ -91,7 +91,8 @@ def assert_same_record(got, want, path="run"):
         for i, (g, w) in enumerate(zip(got, want, strict=True)):
             assert_same_record(g, w, f"{path}[{i}]")
     elif isinstance(want, float) and isinstance(got, float):
-        assert (math.isnan(got) and math.isnan(want)) or math.isclose(got, want, rel_tol=RTOL, abs_tol=1e-12), f"{path}: {got} vs {want}"
+        same = math.isclose(got, want, rel_tol=RTOL, abs_tol=1e-12)
+        assert same or (math.isnan(got) and math.isnan(want)), f"{path}: {got} vs {want}"
     else:
         assert got == want, f"{path}: {got!r} vs {want!r}"
 
