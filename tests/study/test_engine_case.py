@@ -83,3 +83,23 @@ def test_batched_variants_are_the_protocol_loop():
     batched = simulate(cases, progress=False, workers=1)
     for case, got in zip(cases, batched, strict=True):
         assert_same_record(got, _one((case, None, None)), case.label)
+
+
+def test_a_switch_logged_off_its_step_is_placed_on_it(tmp_path):
+    """The recorder logs /cab/controller/active at its receive clock, up to its lead off the
+    switch step; comfort_eval places the switch on the step the damper command shows."""
+    from cabrig_common.names import DT_NS
+    from cabrig_study.engine.bag import write_bag
+    from cabrig_study.engine.loop import run_case
+
+    case = Case("less", "passive", seed=1, duration=1.5, controllers=("skyhook_active_c20",),
+                switches=((0.5, "skyhook_active_c20"),))
+    rec = run_case(case)
+    (first, (stamp, name)) = rec.active
+    assert stamp == 200 * DT_NS
+    for shift in (-30, 25):
+        rec.active = [first, (stamp + shift * DT_NS, name)]
+        write_bag(rec, tmp_path / f"shift{shift}")
+        got = evaluate_bag(tmp_path / f"shift{shift}")
+        assert [s["start_s"] for s in got["segments"]] == [0.0, 0.5]
+        assert [s["controller"] for s in got["segments"]] == ["passive", name]

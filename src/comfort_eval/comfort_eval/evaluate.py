@@ -26,7 +26,7 @@ import numpy as np
 
 from cabrig_common import names as N
 
-from . import columns
+from . import columns, switch_steps
 from .bagio import BagError, BagReader
 from .iso2631 import AXIS_WEIGHTING, weight
 from .metrics import AXES, rms, running_rms, vibration_summary
@@ -208,12 +208,16 @@ def load_run(path, imu_topic: str = N.IMU_B_PILLAR, progress=None) -> RunData:
             f"{', '.join(sorted(bag.topics)) or 'none'}"
         )
     wanted = {imu_topic: IMU, **{t: ty for t, ty in _TOPICS.items() if t in bag.topics}}
+    commands = []   # only for runs with switches (switch_steps)
+    if bag.counts.get(N.CONTROLLER_ACTIVE, 0) > 1:
+        commands = switch_steps.command_topics(bag.topics)
+        wanted.update(dict.fromkeys(commands, JOINT_STATE))
     for topic, ty in wanted.items():
         if bag.topics[topic] != ty:
             raise EvalError(f"{where}: {topic} is {bag.topics[topic]}, expected {ty}")
     if bag.counts.get(imu_topic, 0) == 0:
         raise EvalError(f"{where}: no messages on the IMU topic {imu_topic}")
-    reducers = _readers(imu_topic)
+    reducers = _readers(imu_topic, commands)
     acc = {t: _Accumulator(t, reducers[t], bag.counts[t], keep_log=t == imu_topic)
            for t in wanted if t != N.CONTROLLER_ACTIVE and bag.counts.get(t, 0) > 0}
     active = []  # (log_ns, name)
@@ -239,9 +243,10 @@ def load_run(path, imu_topic: str = N.IMU_B_PILLAR, progress=None) -> RunData:
     return run
 
 
-def _readers(imu_topic: str) -> dict:
+def _readers(imu_topic: str, commands=()) -> dict:
     """topic -> (decode raw messages, reduce the decoded batch to the columns kept)."""
     return {
+        **{t: _joint_columns(N.CORNERS, ("effort",)) for t in commands},
         imu_topic: _imu_columns("vibration"),
         N.IMU_FLOOR_FRONT_RIGHT: _imu_columns("floor"),
         N.IMU_CAB_COG: _imu_columns("cog"),
@@ -262,6 +267,7 @@ def _finish(where: str, imu_topic: str, acc: dict, active: list) -> RunData:
     if imu.t.size < 2:
         raise EvalError(f"{where}: {imu_topic} has {imu.t.size} sample; need at least 2")
     switches = _switch_times(active, acc[imu_topic].log[: imu.t.size], imu, t0_ns)
+    switches = switch_steps.snap(switches, series)
     fs, series[imu_topic] = _uniform(imu)
     return RunData(where, imu_topic, fs, series, switches)
 
@@ -274,7 +280,7 @@ def run_from_arrays(name: str, decoded: dict, active: list,
     of /cab/controller/active. For in-process runs (cabrig_study.engine)."""
     if imu_topic not in decoded or decoded[imu_topic]["stamp_ns"].size == 0:
         raise EvalError(f"{name}: no messages on the IMU topic {imu_topic}")
-    readers = _readers(imu_topic)
+    readers = _readers(imu_topic, switch_steps.command_topics(decoded))
     acc = {}
     for topic, d in decoded.items():
         n = d["stamp_ns"].size
