@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 
 from cab_plant.node.io import IMUS, InvalidInput, JointReader
-from cab_plant.node.params import imu_covariance
 from cab_plant.node.road import RoadBuffer
-from cab_plant.truck import NOISE_SCALE
+from cab_plant.truck import NOISE_SCALE, imu_covariance
 from cabrig_common import names
 from cabrig_common.msgs import joint_state
 

@@ -21,10 +21,10 @@ from sensor_msgs.msg import JointState
 from cab_plant.node.cdr import JointStateData, JointStateParser, MalformedCdr
 from cab_plant.node.io import InvalidInput, JointReader, PlantPublisher
 from cab_plant.node.lockstep import Lockstep
-from cab_plant.node.params import HELP, PARAMS, VEHICLE_PREFIXES, imu_covariance
+from cab_plant.node.params import HELP, PARAMS, VEHICLE_PREFIXES
 from cab_plant.node.realtime import Realtime
 from cab_plant.node.stepper import RUNNING, STARTING, WARN
-from cab_plant.truck import RoadInput, TruckModel
+from cab_plant.truck import RoadInput, TruckModel, imu_covariance
 from cabrig_common import diagnostics as dg
 from cabrig_common import names, qos
 from cabrig_common.msgs import to_ns
