@@ -33,7 +33,8 @@ cabrig_setup() {
   if ! { "${pip[@]}" pip==26.3 setuptools==84.2.1 wheel==0.48.0 &&
          "${pip[@]}" -r "$CABRIG_ROOT/requirements.txt" -c "$CABRIG_ROOT/constraints.txt" &&
          "${pip[@]}" --no-build-isolation --no-deps --config-settings editable_mode=compat "${pkgs[@]}" &&
-         "$CABRIG_VENV/bin/python" -m cab_plant.warmup; } >"$log" 2>&1; then
+         "$CABRIG_VENV/bin/python" -m cab_plant.warmup &&
+         "$CABRIG_VENV/bin/python" -m cabrig_study.engine.warmup; } >"$log" 2>&1; then
     grep -v '^WARNING: Location' "$log" | tail -n 30 >&2
     echo "cabrig: set-up failed; full log: $log" >&2
     return 1
