@@ -57,7 +57,8 @@ def run_batch(cases: list[Case]) -> list[dict]:
     SS = np.empty((n_var, steps + 1, 4, 3))
     closed_loop(*core.kernel_arrays(), roads, core.mount_velocity_matrix(), *laws,
                 core.substeps, core.stop_substeps, core.dt, X, SS)
-    one = Core([params], front, rear, cases[0].plant_speed)   # outputs: one variant's rows
+    # the outputs of one variant's instants need parameter rows of one variant
+    one = core if n_var == 1 else Core([params], front, rear, cases[0].plant_speed)
     road_at = roads.copy()
     road_at[0] = 0.0   # the outputs at t = 0 see the road of no step yet (Core.reset)
     fs = np.zeros(steps + 1, bool)
