@@ -1,0 +1,116 @@
+"""Finished offline runs, kept as they finish: one JSON line per run in an append-only file.
+
+A run's key is a hash of its case (every field), so a restarted sweep or tuning skips what is
+stored and a changed grid reuses the runs it shares with the old one. Each line is written and
+flushed (fsync) as soon as its run ends; an interruption loses only the runs still going. A last
+line cut short by a crash is ignored (and overwritten by the next append). Several processes
+may append to one file (O_APPEND, one write per line).
+"""
+
+import dataclasses
+import hashlib
+import json
+import os
+from pathlib import Path
+
+from tqdm import tqdm
+
+from .engine_adapter import simulate
+
+
+def case_dict(case) -> dict:
+    """The case's fields as plain JSON values (tuples as lists)."""
+    return json.loads(json.dumps(dataclasses.asdict(case), default=str))
+
+
+def run_key(case) -> str:
+    """Stable key of a case: SHA-1 of its fields as canonical JSON."""
+    text = json.dumps(case_dict(case), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha1(text.encode()).hexdigest()
+
+
+def metric(run: dict, name: str):
+    """A metric of an evaluator run by dotted name (`end_stops.max_force_n`); None if absent."""
+    value = run
+    for part in name.split("."):
+        if not isinstance(value, dict) or part not in value:
+            return None
+        value = value[part]
+    return value
+
+
+class RunStore:
+    """The runs of one output directory (`runs.jsonl`): key -> {"case": ..., "run": ...}."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.runs: dict[str, dict] = {}
+        self.torn = 0  # lines cut short by an interruption (ignored)
+        self.reload()
+
+    def reload(self) -> None:
+        """Read what is stored (also what other processes appended since)."""
+        if not self.path.exists():
+            return
+        with self.path.open("rb") as f:
+            data = f.read()
+        for line in data.split(b"\n"):
+            if not line.strip():
+                continue
+            try:
+                rec = json.loads(line)
+                self.runs[rec["key"]] = rec
+            except (ValueError, KeyError):
+                self.torn += 1
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.runs
+
+    def add(self, case, run: dict) -> None:
+        key = run_key(case)
+        rec = {"key": key, "case": case_dict(case), "run": run}
+        line = json.dumps(rec, sort_keys=True) + "\n"
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            if self._ends_torn():
+                line = "\n" + line
+            os.write(fd, line.encode())
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        self.runs[key] = rec
+
+    def _ends_torn(self) -> bool:
+        """True when the file does not end with a newline (a line cut short)."""
+        size = self.path.stat().st_size if self.path.exists() else 0
+        if size == 0:
+            return False
+        with self.path.open("rb") as f:
+            f.seek(size - 1)
+            return f.read(1) != b"\n"
+
+    def run(self, case) -> dict:
+        return self.runs[run_key(case)]["run"]
+
+
+def run_all(cases, store: RunStore, workers: int | None = None, desc: str = "runs",
+            progress: bool = True) -> list[dict]:
+    """The evaluator runs of `cases` (in order): those in `store` as stored, the rest simulated
+    in batches of `workers` and stored as each batch ends."""
+    cases = list(cases)
+    todo, seen = [], set()
+    for c in cases:
+        k = run_key(c)
+        if k not in store and k not in seen:
+            seen.add(k)
+            todo.append(c)
+    batch = max(1, workers or os.cpu_count() or 1)
+    with tqdm(total=len(cases), initial=len(cases) - len(todo), desc=desc, unit="run",
+              disable=not progress, leave=False) as bar:
+        for i in range(0, len(todo), batch):
+            part = todo[i:i + batch]
+            for case, run in zip(part, simulate(part, workers=workers, progress=False)):
+                store.add(case, run)
+            bar.update(len(part))
+    return [store.run(c) for c in cases]
