@@ -19,9 +19,8 @@ import yaml
 from cab_controller.laws import make_law
 from cab_controller.presets import PRESETS
 
-from .engine_adapter import Case
-from .plan import hardware as study_hardware
-from .rigargs import HARDWARE
+from .engine import Case
+from .rigargs import HARDWARE, default_hardware
 
 KEYS = ("presets", "gains", "roads", "seeds", "first_seed", "speeds", "hardware", "duration")
 BASELINE = "passive"
@@ -60,7 +59,8 @@ def parse_assignment(text: str) -> tuple[str, str]:
 
 
 def parse_hardware(text: str | None) -> tuple[str, str] | None:
-    """`H` or `FRONT/REAR` -> (front, rear); None stays None (the preset's study hardware)."""
+    """`H` or `FRONT/REAR` -> (front, rear); None stays None (rig.sh's default: realistic
+    active or semi_active for the preset, passive for passive)."""
     if text is None:
         return None
     parts = str(text).split("/")
@@ -73,21 +73,21 @@ def parse_hardware(text: str | None) -> tuple[str, str] | None:
     return parts[0], parts[1]
 
 
-def check_gains(preset: str, gains: dict, vehicle: dict | None = None) -> list[str]:
-    """Why `gains` ({name: value}) cannot be given to `preset`'s law (empty when they can)."""
+def check_gains(preset: str, gains, vehicle: dict | None = None) -> list[str]:
+    """Why the (name, value) pairs `gains` cannot be given to `preset`'s law, one by one
+    (cab_controller.laws' validators); empty when they can."""
     try:
         law = make_law(preset, vehicle)
     except ValueError as exc:
         return [str(exc)]
-    return [f"{preset}: {e}" for n, v in gains.items() if (e := law.check_gain(n, v))]
+    return [f"{preset}: {e}" for n, v in gains if (e := law.check_gain(n, v))]
 
 
 def case_of(road: str, seed: int, speed, duration: float, preset: str, gains: dict,
             hardware) -> Case:
-    """The engine case of one run (hardware None: the preset's study hardware)."""
-    hw = hardware or (study_hardware(preset),) * 2
-    return Case(scenario=road, seed=seed, speed=speed, duration=duration, preset=preset,
-                gains=dict(gains), hardware=hw[0] if hw[0] == hw[1] else f"{hw[0]}/{hw[1]}")
+    """The engine case of one run (hardware None: rig.sh's default for the preset)."""
+    return Case(scenario=road, preset=preset, seed=seed, speed=speed, duration=duration,
+                gains=dict(gains), hardware=hardware)
 
 
 @dataclass(frozen=True)
@@ -98,10 +98,10 @@ class Point:
     gains: tuple  # ((name, value), ...) in the grid's gain order
     road: str
     speed: float | None
-    hardware: tuple | None  # (front, rear), None: the preset's study hardware
+    hardware: tuple | None  # (front, rear), None: rig.sh's default for the preset
 
     def as_dict(self) -> dict:
-        hw = self.hardware or (study_hardware(self.preset),) * 2
+        hw = self.hardware or (default_hardware([self.preset]),) * 2
         return {"preset": self.preset, **dict(self.gains), "road": self.road,
                 "speed": self.speed, "hardware": "/".join(dict.fromkeys(hw))}
 
@@ -190,7 +190,7 @@ def make_grid(spec: dict) -> Grid:
         if p not in PRESETS:
             problems.append(f"unknown preset {p!r}; valid: {', '.join(PRESETS)}")
         else:
-            problems += check_gains(p, {n: v for n, vals in gains.items() for v in vals})
+            problems += check_gains(p, [(n, v) for n, vals in gains.items() for v in vals])
     roads = tuple(_list(spec.get("roads")))
     seeds = _seeds(spec, problems)
     speeds = tuple(_list(spec.get("speeds"))) or (None,)

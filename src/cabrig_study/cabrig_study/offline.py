@@ -31,15 +31,14 @@ class CaseResult:
 
 
 def run_case(preset: str, scenario, hardware: str, duration: float, vehicle: dict | None = None,
-             configuration: str = "rig", gains: dict | None = None) -> CaseResult:
-    """Run `preset` (cab_controller.presets, its gains overridden by `gains`) on `hardware` over
-    the built road_rig `scenario` for `duration` s; vehicle: flat vehicle dict (default: the
-    packaged one)."""
+             configuration: str = "rig") -> CaseResult:
+    """Run `preset` (cab_controller.presets) on `hardware` over the built road_rig `scenario`
+    for `duration` s; vehicle: flat vehicle dict (default: the packaged one)."""
     if not (np.isfinite(duration) and DT <= duration <= 3600.0):
         raise ValueError(f"duration = {duration!r} s must be between {DT} and 3600")
     vehicle = load_vehicle() if vehicle is None else vehicle
     truck = TruckModel(vehicle, hardware, speed=scenario.speed, configuration=configuration)
-    law = make_law(preset, vehicle, **(gains or {}))
+    law = make_law(preset, vehicle)
     n = int(round(duration / DT))
     t = np.arange(n + 1) * DT
     z, zd = scenario.posts(t)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from .engine_adapter import simulate
+from .engine import simulate
 
 
 def case_dict(case) -> dict:

@@ -38,7 +38,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", nargs="+", type=float, metavar="V", help="speeds, m/s (default: "
                    "the scenario's)")
     p.add_argument("--hardware", nargs="+", metavar="H", help="damper hardware H or FRONT/REAR "
-                   "(default: the study's, ideal semi-active/active for the preset)")
+                   "(default: rig.sh's for the preset: the realistic semi_active or active)")
     p.add_argument("--duration", type=float, metavar="S", help="simulated s per run (default 20)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (resumes)")
     p.add_argument("--workers", type=at_least_one, metavar="N", help="processes (default: cores)")
