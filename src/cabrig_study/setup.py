@@ -21,6 +21,8 @@ setup(
     entry_points={
         "console_scripts": [
             "cabrig_study = cabrig_study.cli:main",
+            "cabrig_sweep = cabrig_study.sweep:main",
+            "cabrig_tune = cabrig_study.tune:main",
         ],
     },
 )
