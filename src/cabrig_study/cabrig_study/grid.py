@@ -9,6 +9,7 @@ Everything is checked before a run starts (`GridError` lists every problem): pre
 against every preset's law (name and range, `cab_controller.laws`), roads, speeds, hardware.
 """
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -128,9 +129,14 @@ class Grid:
                         dict(point.gains), point.hardware) for s in self.seeds]
 
     def baseline(self, point: Point) -> list:
-        """The passive runs of the point's road, speed and seeds."""
-        return [case_of(point.road, s, point.speed, self.duration, BASELINE, {}, None)
-                for s in self.seeds]
+        """The passive runs of the point's road, speed and seeds (one Case object per run, shared
+        by the points: a case's checks take a while)."""
+        return [_passive(point.road, s, point.speed, self.duration) for s in self.seeds]
+
+
+@functools.cache
+def _passive(road: str, seed: int, speed, duration: float) -> Case:
+    return case_of(road, seed, speed, duration, BASELINE, {}, None)
 
 
 def _list(value) -> list:

@@ -19,6 +19,8 @@ ran), 130 interrupted (finished trials are in the storage).
 """
 
 import argparse
+import os
+import socket
 import sys
 from pathlib import Path
 
@@ -108,6 +110,7 @@ class Tuning:
 
     def __call__(self, trial) -> tuple[float, float, float]:
         gains = {r.name: r.suggest(trial) for r in self.space}
+        trial.set_user_attr("worker", f"{socket.gethostname()}:{os.getpid()}")
         runs = self.runs(self.preset, gains, self.train)
         av = [r["av"] for r in runs]
         base = [r["av"] for r in self.runs("passive", {}, self.train)]
