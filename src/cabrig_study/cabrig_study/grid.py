@@ -120,7 +120,7 @@ class Grid:
     def points(self) -> list[Point]:
         names = tuple(self.gains)
         combos = list(itertools.product(*(self.gains[n] for n in names)))
-        return [Point(p, tuple(zip(names, g)), r, s, h)
+        return [Point(p, tuple(zip(names, g, strict=True)), r, s, h)
                 for p, g, r, s, h in itertools.product(self.presets, combos, self.roads,
                                                        self.speeds, self.hardware)]
 

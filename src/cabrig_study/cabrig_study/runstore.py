@@ -11,6 +11,7 @@ import dataclasses
 import hashlib
 import json
 import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from tqdm import tqdm
@@ -94,23 +95,32 @@ class RunStore:
         return self.runs[run_key(case)]["run"]
 
 
+def _simulate_one(case) -> dict:
+    return simulate([case], workers=1, progress=False)[0]
+
+
 def run_all(cases, store: RunStore, workers: int | None = None, desc: str = "runs",
             progress: bool = True) -> list[dict]:
     """The evaluator runs of `cases` (in order): those in `store` as stored, the rest simulated
-    in batches of `workers` and stored as each batch ends."""
+    on `workers` processes (default: one per core; 1: in this process), each stored as soon as
+    it finishes. On KeyboardInterrupt the queued runs are cancelled and the interrupt raised."""
     cases = list(cases)
-    todo, seen = [], set()
-    for c in cases:
-        k = run_key(c)
-        if k not in store and k not in seen:
-            seen.add(k)
-            todo.append(c)
-    batch = max(1, workers or os.cpu_count() or 1)
-    with tqdm(total=len(cases), initial=len(cases) - len(todo), desc=desc, unit="run",
+    keys = dict.fromkeys(run_key(c) for c in cases)
+    todo = list({run_key(c): c for c in cases if run_key(c) not in store}.values())
+    workers = workers or os.cpu_count() or 1
+    with tqdm(total=len(keys), initial=len(keys) - len(todo), desc=desc, unit="run",
               disable=not progress, leave=False) as bar:
-        for i in range(0, len(todo), batch):
-            part = todo[i:i + batch]
-            for case, run in zip(part, simulate(part, workers=workers, progress=False)):
-                store.add(case, run)
-            bar.update(len(part))
+        if workers == 1 or len(todo) <= 1:
+            for case in todo:
+                store.add(case, _simulate_one(case))
+                bar.update()
+        else:
+            pool = ProcessPoolExecutor(min(workers, len(todo)))
+            try:
+                futures = {pool.submit(_simulate_one, c): c for c in todo}
+                for f in as_completed(futures):
+                    store.add(futures[f], f.result())
+                    bar.update()
+            finally:
+                pool.shutdown(wait=False, cancel_futures=True)
     return [store.run(c) for c in cases]

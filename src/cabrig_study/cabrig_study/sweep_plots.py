@@ -32,7 +32,7 @@ def front_axes(ax, groups: dict, xlabel: str, ylabel: str) -> None:
         pts = [(x, y) for x, y in pts if x is not None and y is not None]
         if not pts:
             continue
-        xs, ys = zip(*pts)
+        xs, ys = zip(*pts, strict=True)
         dots = ax.scatter(xs, ys, s=14, alpha=0.5)
         f = pareto_front(xs, ys)
         ax.step([xs[i] for i in f], [ys[i] for i in f], where="post", color=dots.get_facecolor()[0],
@@ -77,7 +77,8 @@ def delta_av_plots(out: Path, grid, points: list[dict]) -> list[Path]:
             ax.set_ylabel("Δav against passive [%] (mean, 95 % CI)")
             ax.set_title(f"{preset}: {len(grid.seeds)} seeds, {grid.duration:g} s", fontsize=9)
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7, title=" / ".join(k for k in others if k != gain), title_fontsize=7)
+            ax.legend(fontsize=7, title=" / ".join(k for k in others if k != gain),
+                      title_fontsize=7)
             fig.tight_layout()
             path = out / f"delta_av_{preset}_{gain}.png"
             fig.savefig(path, dpi=110)
@@ -89,7 +90,7 @@ def delta_av_plots(out: Path, grid, points: list[dict]) -> list[Path]:
 def pareto_plot(out: Path, points: list[dict]) -> Path:
     """pareto.png: mean av against each peak, the points and the front of each road."""
     fig, axes = plt.subplots(1, len(PEAK_AXES), figsize=(13, 4.0))
-    for ax, (col, label) in zip(axes, PEAK_AXES):
+    for ax, (col, label) in zip(axes, PEAK_AXES, strict=True):
         groups: dict[str, list] = {}
         for row in points:
             groups.setdefault(row["road"], []).append((row[col], row["av_mean"]))

@@ -31,7 +31,7 @@ def run_rows(grid, results: dict) -> list[dict]:
     """One row per run; `results[point]` = (runs, passive runs), both in seed order."""
     rows = []
     for point, (runs, base) in results.items():
-        for seed, run, b in zip(grid.seeds, runs, base):
+        for seed, run, b in zip(grid.seeds, runs, base, strict=True):
             row = {**point.as_dict(), "seed": seed}
             row.update({col: metric(run, m) for col, m in METRICS.items()})
             row["passive_av"] = b["av"]
