@@ -92,7 +92,7 @@ def main(argv=None) -> int:
                for pt, (runs, base) in jobs.items()}
     doc = sweep_table.write(out, grid, results)
     plots = sweep_plots.delta_av_plots(out, grid, doc["points"])
-    plots.append(sweep_plots.pareto_plot(out, doc["points"]))
+    plots.append(sweep_plots.pareto_plot(out, grid, doc["points"]))
     print(f"cabrig_sweep: {out / 'results.csv'}, {out / 'results.json'}; plots: "
           + ", ".join(p.name for p in plots), file=sys.stderr)
     return 0

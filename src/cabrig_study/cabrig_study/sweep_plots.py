@@ -1,6 +1,6 @@
 """Plots of a sweep (PNG, matplotlib Agg): the change of av against passive over a gain with its
 95 % band per road, and the Pareto fronts of comfort against the peaks (actuator force, end-stop
-force, stroke). Also the two-objective front used by the tuning's plot."""
+force, stroke)."""
 
 from pathlib import Path
 
@@ -27,16 +27,20 @@ def pareto_front(xs, ys) -> list[int]:
 
 
 def front_axes(ax, groups: dict, xlabel: str, ylabel: str) -> None:
-    """Scatter each group's (x, y) pairs and draw its Pareto front; groups: label -> [(x, y)]."""
+    """Scatter each group's points and draw its Pareto front, its points annotated; groups:
+    label -> [(x, y, annotation)]."""
     for label, pts in groups.items():
-        pts = [(x, y) for x, y in pts if x is not None and y is not None]
+        pts = [p for p in pts if p[0] is not None and p[1] is not None]
         if not pts:
             continue
-        xs, ys = zip(*pts, strict=True)
+        xs, ys, notes = zip(*pts, strict=True)
         dots = ax.scatter(xs, ys, s=14, alpha=0.5)
         f = pareto_front(xs, ys)
-        ax.step([xs[i] for i in f], [ys[i] for i in f], where="post", color=dots.get_facecolor()[0],
-                alpha=1.0, label=f"{label} (front: {len(f)})")
+        ax.plot([xs[i] for i in f], [ys[i] for i in f], drawstyle="steps-post", marker="o",
+                ms=5, color=dots.get_facecolor()[0], alpha=1.0, label=f"{label} (front: {len(f)})")
+        for i in f:
+            ax.annotate(notes[i], (xs[i], ys[i]), fontsize=6, xytext=(3, 3),
+                        textcoords="offset points")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(alpha=0.3)
@@ -87,13 +91,17 @@ def delta_av_plots(out: Path, grid, points: list[dict]) -> list[Path]:
     return written
 
 
-def pareto_plot(out: Path, points: list[dict]) -> Path:
-    """pareto.png: mean av against each peak, the points and the front of each road."""
+def pareto_plot(out: Path, grid, points: list[dict]) -> Path:
+    """pareto.png: mean av against each peak, the points and the front of each road (its points
+    labelled with their preset's gains)."""
     fig, axes = plt.subplots(1, len(PEAK_AXES), figsize=(13, 4.0))
     for ax, (col, label) in zip(axes, PEAK_AXES, strict=True):
         groups: dict[str, list] = {}
         for row in points:
-            groups.setdefault(row["road"], []).append((row[col], row["av_mean"]))
+            note = " ".join(f"{g}={row[g]:.6g}" for g in grid.gains)
+            if len(grid.presets) > 1:
+                note = f"{row['preset']} {note}"
+            groups.setdefault(row["road"], []).append((row[col], row["av_mean"], note))
         front_axes(ax, groups, label, "mean av [m/s²]")
         if not any(row[col] is not None for row in points):
             ax.set_title("not given by the engine", fontsize=8)
