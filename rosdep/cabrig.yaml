@@ -25,3 +25,17 @@ python3-zstandard-pip:
   ubuntu:
     pip:
       packages: [zstandard]
+python3-optuna-pip:
+  debian:
+    pip:
+      packages: [optuna]
+  ubuntu:
+    pip:
+      packages: [optuna]
+python3-tqdm-pip:
+  debian:
+    pip:
+      packages: [tqdm]
+  ubuntu:
+    pip:
+      packages: [tqdm]

@@ -3,7 +3,7 @@
 <package format="3">
   <name>cabrig_study</name>
   <version>0.1.0</version>
-  <description>The thesis study through the node graph or its offline twin: graph launcher, runner, findings, report.</description>
+  <description>The thesis study through the node graph or its offline twin: graph launcher, runner, findings, report; sweeps and gain tuning (cabrig_sweep, cabrig_tune).</description>
   <maintainer email="maintainers@cabrig.invalid">cabrig maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -15,6 +15,9 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-optuna-pip</exec_depend>
+  <exec_depend>python3-tqdm-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

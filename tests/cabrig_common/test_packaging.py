@@ -38,15 +38,15 @@ def test_every_console_script_resolves_to_a_callable():
     for exe in ("plant_node", "road_rig_node", "road_export", "passive_controller",
                 "skyhook_controller", "modal_skyhook_controller", "lqr_controller", "damper_mux",
                 "controller_select", "bag_recorder_node", "comfort_monitor_node", "comfort_eval",
-                "cabrig_study"):
+                "cabrig_study", "cabrig_sweep", "cabrig_tune"):
         assert exe in names
     for e in scripts:
         assert callable(e.load()), e.name
 
 
 # ---- package.xml declares what the package imports ------------------------------------------
-# import name -> rosdep key. Keys from rosdistro's rosdep/python.yaml where one exists; mcap, lz4
-# and zstandard have none there, so the project defines pip keys in rosdep/cabrig.yaml.
+# import name -> rosdep key. Keys from rosdistro's rosdep/python.yaml where one exists; mcap, lz4,
+# zstandard, optuna and tqdm (the pinned versions) get pip keys in rosdep/cabrig.yaml.
 # Workspace packages and ROS interface packages (*_msgs, *_interfaces) are their own key.
 IMPORT_KEYS = {
     "rclpy": "rclpy",
@@ -59,6 +59,8 @@ IMPORT_KEYS = {
     "mcap": "python3-mcap-pip",
     "lz4": "python3-lz4-pip",
     "zstandard": "python3-zstandard-pip",
+    "optuna": "python3-optuna-pip",
+    "tqdm": "python3-tqdm-pip",
 }
 PROJECT_ROSDEP = SRC.parent / "rosdep" / "cabrig.yaml"
 
