@@ -9,9 +9,10 @@ The study lives in --storage (default: DIR/optuna.db, SQLite): the same command 
 it. Several workers share one study when they are given the same --storage and --study-name:
 an RDB URL (postgresql://user:pw@host/db) or a journal file (journal:PATH, e.g. on a shared
 file system); --trials is per worker, --total-trials stops every worker once the study has that
-many complete trials. Unless --no-report, each worker then evaluates the Pareto set on the
-validation seeds and writes DIR/tune_report.json, DIR/tune_pareto.png and the chosen trade-off
-as DIR/<preset>_tuned.yaml (a parameters file the controller node loads; see presetfile).
+many complete trials. Unless --no-report, each worker then evaluates the Pareto set (its trials
+within the choice's limits, all with --validate-all) on the validation seeds and writes
+DIR/tune_report.json, DIR/tune_pareto.png and the chosen trade-off as DIR/<preset>_tuned.yaml
+(a parameters file the controller node loads; see presetfile).
 Choice: the lowest training mean av among the Pareto trials whose peak actuator force is at
 most --force-limit and whose peak end-stop force is at most passive's on the same runs.
 Exit status: 0 done, 1 no trial meets the choice's limits, 2 invalid options or storage (nothing
@@ -74,6 +75,8 @@ def parser() -> argparse.ArgumentParser:
                    "choice allows, N (default: vehicle hardware.active.f_max)")
     p.add_argument("--workers", type=at_least_one, metavar="N", help="processes per trial")
     p.add_argument("--no-report", action="store_true", help="no validation report")
+    p.add_argument("--validate-all", action="store_true", help="validate every Pareto trial "
+                   "(default: those within the choice's limits, the candidates)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -165,7 +168,7 @@ def main(argv=None) -> int:
                            show_progress_bar=not args.no_progress)
         if args.no_report:
             return 0
-        return report(study, tuning, out, not args.no_progress)
+        return report(study, tuning, out, not args.no_progress, args.validate_all)
     except KeyboardInterrupt:
         done = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
         print(f"cabrig_tune: interrupted; the study keeps its {done} complete trials: the same "

@@ -1,8 +1,9 @@
 """The tuning's result: the Pareto set on the held-out validation seeds, the chosen trade-off as a
 preset parameters file, a report (JSON, markdown table on stdout) and a plot.
 
-The choice (documented in docs/tuning.md): among the Pareto-optimal trials (three objectives on
-the training seeds), those whose peak actuator force is at most the force limit and whose peak
+Validated: the Pareto trials within the choice's limits (the candidates; all of them with
+--validate-all). The choice (documented in docs/tuning.md): among the Pareto-optimal trials
+(three objectives on the training seeds), those whose peak actuator force is at most the force limit and whose peak
 end-stop force is at most passive's on the same training runs; of these the one with the lowest
 training mean av. It is chosen on the training seeds only; the validation numbers report it.
 """
@@ -26,16 +27,20 @@ def _peak(runs, name: str) -> float:
     return max(metric(r, name) for r in runs)
 
 
-def _row(trial, val: list, passive_val: list, feasible: bool) -> dict:
+def _validation(val: list, passive_val: list) -> dict:
     av = mean_ci([r["av"] for r in val], what="validation av")
     d = paired_change([r["av"] for r in val], [r["av"] for r in passive_val])
+    return {"av": av.as_dict(), "delta_av_pct": d.as_dict(),
+            "end_stop_peak_n": _peak(val, "end_stops.max_force_n"),
+            "actuator_peak_n": _peak(val, "damper.max_force_n")}
+
+
+def _row(trial, feasible: bool, validation: dict | None) -> dict:
     return {"trial": trial.number, "gains": dict(trial.params), "feasible": feasible,
             "train": {"av_mean": trial.values[0], "end_stop_peak_n": trial.values[1],
                       "actuator_peak_n": trial.values[2],
                       "delta_av_pct": trial.user_attrs.get("delta_av_pct")},
-            "validation": {"av": av.as_dict(), "delta_av_pct": d.as_dict(),
-                           "end_stop_peak_n": _peak(val, "end_stops.max_force_n"),
-                           "actuator_peak_n": _peak(val, "damper.max_force_n")}}
+            "validation": validation}
 
 
 def _table(rows: list, chosen) -> str:
@@ -45,15 +50,18 @@ def _table(rows: list, chosen) -> str:
     lines = []
     for r in rows:
         t, v = r["train"], r["validation"]
-        d = v["delta_av_pct"]
-        ci = f"{d['mean']:+.1f} [{d['low']:+.1f}, {d['high']:+.1f}]" if d["low"] is not None \
-            else f"{d['mean']:+.1f}"
+        if v is None:
+            ci = peaks = "not run"
+        else:
+            d = v["delta_av_pct"]
+            ci = f"{d['mean']:+.1f} [{d['low']:+.1f}, {d['high']:+.1f}]" \
+                if d["low"] is not None else f"{d['mean']:+.1f}"
+            peaks = f"{v['actuator_peak_n']:.0f} / {v['end_stop_peak_n']:.0f}"
         mark = " (chosen)" if chosen is r else ("" if r["feasible"] else " (over a limit)")
         gains = ", ".join(f"{k} = {x:.4g}" for k, x in r["gains"].items())
         lines.append(f"| {r['trial']}{mark} | {gains} | {t['av_mean']:.4f} | "
                      f"{t['delta_av_pct']:+.1f} | {t['actuator_peak_n']:.0f} / "
-                     f"{t['end_stop_peak_n']:.0f} | {ci} | {v['actuator_peak_n']:.0f} / "
-                     f"{v['end_stop_peak_n']:.0f} |")
+                     f"{t['end_stop_peak_n']:.0f} | {ci} | {peaks} |")
     return head + "\n".join(lines)
 
 
@@ -69,8 +77,9 @@ def _plot(path: Path, trials: list, rows: list, chosen, limits: tuple) -> None:
                    [t.values[0] for t in trials if t.number in pareto], s=22, c="C0",
                    label="Pareto set (training)")
         vk = "actuator_peak_n" if k == 2 else "end_stop_peak_n"
-        ax.scatter([r["validation"][vk] for r in rows],
-                   [r["validation"]["av"]["mean"] for r in rows], s=22, facecolors="none",
+        checked = [r["validation"] for r in rows if r["validation"]]
+        ax.scatter([v[vk] for v in checked], [v["av"]["mean"] for v in checked], s=22,
+                   facecolors="none",
                    edgecolors="C1", label="Pareto set (validation seeds)")
         if chosen is not None:
             ax.scatter([chosen["train"][vk]], [chosen["train"]["av_mean"]], marker="*", s=160,
@@ -85,8 +94,9 @@ def _plot(path: Path, trials: list, rows: list, chosen, limits: tuple) -> None:
     plt.close(fig)
 
 
-def report(study, tuning, out: Path, progress: bool = True) -> int:
-    """Validate the Pareto set, choose, write the files; exit status (1: nothing chosen)."""
+def report(study, tuning, out: Path, progress: bool = True, validate_all: bool = False) -> int:
+    """Validate the Pareto set (only its trials within the limits unless `validate_all`),
+    choose, write the files; exit status (1: nothing chosen)."""
     trials = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
     if not trials:
         print("cabrig_tune: the study has no complete trial yet")
@@ -96,9 +106,12 @@ def report(study, tuning, out: Path, progress: bool = True) -> int:
     passive_val = tuning.runs("passive", {}, tuning.val, progress)
     rows = []
     for t in sorted(study.best_trials, key=lambda t: t.values[0]):
-        val = tuning.runs(tuning.preset, dict(t.params), tuning.val, progress)
         ok = t.values[2] <= limits[0] and t.values[1] <= limits[1]
-        rows.append(_row(t, val, passive_val, ok))
+        val = None
+        if ok or validate_all:
+            val = _validation(tuning.runs(tuning.preset, dict(t.params), tuning.val, progress),
+                              passive_val)
+        rows.append(_row(t, ok, val))
     chosen = next((r for r in rows if r["feasible"]), None)
     doc = {"study": study.study_name, "settings": tuning.settings,
            "validation_seeds": list(tuning.val), "complete_trials": len(trials),
