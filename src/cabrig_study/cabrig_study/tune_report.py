@@ -4,8 +4,9 @@ preset parameters file, a report (JSON, markdown table on stdout) and a plot.
 Validated: the Pareto trials within the choice's limits (the candidates; all of them with
 --validate-all). The choice (documented in docs/tuning.md): among the Pareto-optimal trials
 (three objectives on the training seeds), those whose peak actuator force is at most the force
-limit and whose peak end-stop force is at most passive's on the same training runs; of these the
-one with the lowest training mean av. It is chosen on the training seeds only; the validation numbers report it.
+limit and whose peak end-stop force is at most passive's on the same training runs; of these
+the one with the lowest training mean av. It is chosen on the training seeds only; the
+validation numbers report it.
 """
 
 import json
