@@ -1,6 +1,7 @@
 """cabrig_tune: bad input refused before a trial, two workers sharing one storage, resumption,
 and the chosen preset file as the controller node and the graph load it."""
 
+import json
 import subprocess
 
 import optuna
@@ -47,7 +48,11 @@ def test_resumes_its_sqlite_study_and_writes_the_chosen_preset(tmp_path, capsys)
     trials = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
     assert len(trials) == 3
     preset, gains = read_preset_file(out / "skyhook_semi_c5_tuned.yaml")
-    best = min(study.best_trials, key=lambda t: t.values[0])
+    doc = json.loads((out / "tune_report.json").read_text())
+    ok = [t for t in study.best_trials if t.values[2] <= doc["force_limit_n"]
+          and t.values[1] <= doc["passive_end_stop_peak_n"]]
+    best = min(ok, key=lambda t: t.values[0])
+    assert doc["chosen"]["trial"] == best.number
     assert preset == "skyhook_semi_c5"
     assert gains == {"c_sky": best.params["c_sky"], "v0": 0.01}
     assert make_law(preset, None, **gains).gains == gains
