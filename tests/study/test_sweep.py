@@ -68,7 +68,9 @@ def test_yaml_grid_with_unknown_key_is_refused(tmp_path):
 
 def test_resume_from_a_partial_store_runs_only_what_is_missing(tmp_path):
     out = tmp_path / "s"
-    assert sweep.main([*TINY, "--gain", "c_sky=1000,4000", "--out", str(out)]) == 0
+    # the first time on two processes (runs stored as they finish), the resumption in process
+    assert sweep.main([*TINY, "--gain", "c_sky=1000,4000", "--out", str(out),
+                       "--workers", "2"]) == 0
     store = out / "runs.jsonl"
     full = store.read_text().splitlines(keepends=True)
     assert len(full) == 3  # two gains and passive, one seed
