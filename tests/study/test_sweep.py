@@ -101,7 +101,7 @@ def _records_ok(path):
 
 def test_sigint_mid_sweep_keeps_finished_runs_and_the_restart_skips_them(tmp_path):
     out = tmp_path / "s"
-    cmd = [str(BIN / "cabrig_sweep"), *TINY, "--gain", "c_sky=500:4000:5", "--out", str(out)]
+    cmd = [str(BIN / "cabrig_sweep"), *TINY, "--gain", "c_sky=500:4000:9", "--out", str(out)]
     store = out / "runs.jsonl"
     p = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
     try:
@@ -114,9 +114,9 @@ def test_sigint_mid_sweep_keeps_finished_runs_and_the_restart_skips_them(tmp_pat
     assert p.returncode == 130, err
     assert "finished runs are kept" in err
     kept = {r["key"] for r in _records_ok(store)}
-    assert 2 <= len(kept) < 6
+    assert 2 <= len(kept) < 10
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     assert f"{len(kept)} runs already in" in r.stderr
     keys = [rec["key"] for rec in _records_ok(store)]
-    assert len(keys) == len(set(keys)) == 6 and kept <= set(keys)
+    assert len(keys) == len(set(keys)) == 10 and kept <= set(keys)

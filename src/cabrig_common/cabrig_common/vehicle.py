@@ -5,8 +5,6 @@ it (or a user's copy) with `--params-file`; offline code reads it with `load_veh
 Keys are flat and dotted as ROS sees them, e.g. `cab.l_f`.
 """
 
-import copy
-import functools
 from importlib import resources
 from pathlib import Path
 
@@ -28,17 +26,11 @@ def _flatten(tree: dict, prefix: str = "") -> dict:
     return out
 
 
-@functools.lru_cache(maxsize=8)
-def _parse(text: str):
-    """The YAML document of `text`, parsed once (a sweep checks thousands of cases)."""
-    return yaml.safe_load(text)
-
-
 def load_vehicle(path: str | Path | None = None) -> dict:
     """Flat {dotted name: value} of a vehicle parameters file (`/**: ros__parameters:`)."""
     path = Path(path) if path else default_vehicle_path()
     try:
-        doc = copy.deepcopy(_parse(path.read_text()))
+        doc = yaml.safe_load(path.read_text())
         params = doc["/**"]["ros__parameters"]
     except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
         raise ValueError(f"{path}: not a cabrig vehicle parameters file ({exc})") from exc

@@ -1,8 +1,9 @@
 """Finished offline runs, kept as they finish: one JSON line per run in an append-only file.
 
 A run's key is a hash of its case (every field), so a restarted sweep or tuning skips what is
-stored and a changed grid reuses the runs it shares with the old one. Each line is written and
-flushed (fsync) as soon as its run ends; an interruption loses only the runs still going. A last
+stored and a changed grid reuses the runs it shares with the old one. The runs are simulated in
+chunks (the engine batches a chunk's cases); each line is written and flushed (fsync) as soon as
+its chunk ends, so an interruption loses only the chunk still going. A last
 line cut short by a crash is ignored (and overwritten by the next append). Several processes
 may append to one file (O_APPEND, one write per line).
 """
@@ -11,7 +12,6 @@ import dataclasses
 import hashlib
 import json
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from tqdm import tqdm
@@ -95,32 +95,25 @@ class RunStore:
         return self.runs[run_key(case)]["run"]
 
 
-def _simulate_one(case) -> dict:
-    return simulate([case], workers=1, progress=False)[0]
+CHUNK = 4  # cases per engine call and process: the engine batches them; an interrupt loses
+#            at most the chunk in progress
 
 
 def run_all(cases, store: RunStore, workers: int | None = None, desc: str = "runs",
             progress: bool = True) -> list[dict]:
     """The evaluator runs of `cases` (in order): those in `store` as stored, the rest simulated
-    on `workers` processes (default: one per core; 1: in this process), each stored as soon as
-    it finishes. On KeyboardInterrupt the queued runs are cancelled and the interrupt raised."""
+    by the engine in chunks of CHUNK x workers cases (workers: processes, default one per core;
+    1: in this process), each chunk stored as soon as it is done."""
     cases = list(cases)
     keys = dict.fromkeys(run_key(c) for c in cases)
     todo = list({run_key(c): c for c in cases if run_key(c) not in store}.values())
-    workers = workers or os.cpu_count() or 1
+    chunk = CHUNK * (workers or os.cpu_count() or 1)
     with tqdm(total=len(keys), initial=len(keys) - len(todo), desc=desc, unit="run",
               disable=not progress, leave=False) as bar:
-        if workers == 1 or len(todo) <= 1:
-            for case in todo:
-                store.add(case, _simulate_one(case))
-                bar.update()
-        else:
-            pool = ProcessPoolExecutor(min(workers, len(todo)))
-            try:
-                futures = {pool.submit(_simulate_one, c): c for c in todo}
-                for f in as_completed(futures):
-                    store.add(futures[f], f.result())
-                    bar.update()
-            finally:
-                pool.shutdown(wait=False, cancel_futures=True)
+        for i in range(0, len(todo), chunk):
+            part = todo[i:i + chunk]
+            runs = simulate(part, workers=workers, progress=False)
+            for case, run in zip(part, runs, strict=True):
+                store.add(case, run)
+            bar.update(len(part))
     return [store.run(c) for c in cases]

@@ -4,11 +4,11 @@ every seed, plus the passive runs of the same roads and seeds) with a results ta
     cabrig_sweep --preset skyhook_semi_c5 --gain c_sky=1000:20000:8 --road less badly \\
         --seeds 4 --out sweeps/c_sky
 
-writes to --out: runs.jsonl (every finished run, appended as it finishes), results.csv (one row
-per grid point: mean av and Δav against passive with 95 % intervals, peaks), runs.csv (one row
-per run), results.json (grid, points, runs), delta_av_<preset>_<gain>.png and pareto.png. The same
-command again resumes: stored runs are not run again (an interruption loses only runs in
-progress). Exit status: 0 done, 2 invalid grid (nothing ran), 130 interrupted.
+writes to --out: runs.jsonl (every finished run, appended as each chunk of runs finishes),
+results.csv (one row per grid point: mean av and Δav against passive with 95 % intervals,
+peaks), runs.csv (one row per run), results.json (grid, points, runs),
+delta_av_<preset>_<gain>.png and pareto.png. The same command again resumes: stored runs are not run again (an interruption loses only the chunk
+in progress). Exit status: 0 done, 2 invalid grid (nothing ran), 130 interrupted.
 """
 
 import argparse
