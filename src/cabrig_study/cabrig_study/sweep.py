@@ -7,8 +7,8 @@ every seed, plus the passive runs of the same roads and seeds) with a results ta
 writes to --out: runs.jsonl (every finished run, appended as each chunk of runs finishes),
 results.csv (one row per grid point: mean av and Δav against passive with 95 % intervals,
 peaks), runs.csv (one row per run), results.json (grid, points, runs),
-delta_av_<preset>_<gain>.png and pareto.png. The same command again resumes: stored runs are not run again (an interruption loses only the chunk
-in progress). Exit status: 0 done, 2 invalid grid (nothing ran), 130 interrupted.
+delta_av_<preset>_<gain>.png and pareto.png. The same command again resumes: stored runs are
+not run again (an interruption loses only the chunk in progress). Exit status: 0 done, 2 invalid grid (nothing ran), 130 interrupted.
 """
 
 import argparse
