@@ -8,7 +8,8 @@ writes to --out: runs.jsonl (every finished run, appended as each chunk of runs 
 results.csv (one row per grid point: mean av and Δav against passive with 95 % intervals,
 peaks), runs.csv (one row per run), results.json (grid, points, runs),
 delta_av_<preset>_<gain>.png and pareto.png. The same command again resumes: stored runs are
-not run again (an interruption loses only the chunk in progress). Exit status: 0 done, 2 invalid grid (nothing ran), 130 interrupted.
+not run again (an interruption loses only the chunk in progress). Exit status: 0 done, 2 invalid
+grid (nothing ran), 130 interrupted.
 """
 
 import argparse
