@@ -36,11 +36,20 @@ def _velocities(upper_v, lower_v) -> tuple[np.ndarray, np.ndarray]:
     return u, lo
 
 
+def check_stroke(stroke) -> np.ndarray:
+    """The four corner strokes (m, upper - lower position, + extension), checked."""
+    s = np.asarray(stroke, dtype=float)
+    if s.shape != (4,) or not np.isfinite(s).all():
+        raise ValueError(f"need 4 finite strokes (m), got {stroke!r}")
+    return s
+
+
 class Law:
     """Base of the laws: the gains of a family, validated."""
 
     family = ""
     semi_active = False
+    uses_stroke = False  # True: control() needs the strokes (the node reads the positions)
 
     @property
     def gain_names(self) -> tuple[str, ...]:
@@ -51,11 +60,16 @@ class Law:
         self.gains: dict[str, float] = {}
         self.set_gains(**gains)
 
+    @property
+    def gain_specs(self) -> dict:
+        """name -> presets.GainSpec of every gain this law takes."""
+        return {n: GAINS[self.family][n] for n in self.gain_names}
+
     def check_gain(self, name: str, value) -> str | None:
         """Why `value` is not a valid `name` for this law, or None when it is."""
         if name not in self.gain_names:
             return f"unknown gain {name!r}; valid: {', '.join(self.gain_names) or 'none'}"
-        spec = GAINS[self.family][name]
+        spec = self.gain_specs[name]
         number = isinstance(value, (int, float)) and not isinstance(value, bool)
         if not (number and math.isfinite(value)):
             return f"{name} must be a finite number, got {value!r}"
@@ -81,6 +95,13 @@ class Law:
 
     def command(self, upper_v, lower_v) -> np.ndarray:
         raise NotImplementedError
+
+    def control(self, upper_v, lower_v, stroke) -> np.ndarray:
+        """One step with every measurement of the suspension state: the velocities and the
+        corner strokes (m, upper - lower position, + extension: the height sensors). The
+        thesis's laws use the velocities alone; the laws beyond it (cab_controller.beyond) the
+        strokes too."""
+        return self.command(upper_v, lower_v)
 
 
 class PassiveLaw(Law):
@@ -223,20 +244,30 @@ def make_law(preset_name: str, vehicle: dict | None = None, **gain_overrides) ->
     """The law of a preset (PRESETS), its gains overridden by keyword (SI units, GAINS names).
 
     `vehicle` is a flat vehicle description (`load_vehicle()`, the default, or `declare_vehicle`);
-    the passive law takes its `passive_damper.*` curve, the modal and LQR laws its `cab.*` keys.
-    ValueError names the problem (unknown preset or gain, invalid value, missing key).
+    the passive law takes its `passive_damper.*` curve, the modal and LQR laws its `cab.*` keys,
+    the laws beyond the thesis also `hardware.*` (cab_controller.beyond). A preset's layers
+    wrap the law (innermost first). ValueError names the problem (unknown preset or gain,
+    invalid value, missing key).
     """
+    from . import beyond
+
     preset = get_preset(preset_name)
     vehicle = load_vehicle() if vehicle is None else vehicle
-    gains = dict(preset.gains)
-    if preset.family == "passive":
-        law = PassiveLaw.from_vehicle(vehicle)
-    elif preset.family == "skyhook":
-        law = SkyhookLaw(preset.semi_active, **gains)
-    elif preset.family == "modal_skyhook":
-        law = ModalSkyhookLaw(CabGeometry.from_vehicle(vehicle), preset.semi_active, **gains)
-    else:
-        law = LqrLaw(CabGeometry.from_vehicle(vehicle), **gains)
+    if "adaptive" in preset.layers[1:]:
+        raise ValueError(f"preset {preset_name}: the adaptive layer must be the innermost")
+
+    def bare(gains: dict) -> Law:
+        if preset.family == "passive":
+            return PassiveLaw.from_vehicle(vehicle)
+        if preset.family == "skyhook":
+            return SkyhookLaw(preset.semi_active, **gains)
+        if preset.family == "modal_skyhook":
+            return ModalSkyhookLaw(CabGeometry.from_vehicle(vehicle), preset.semi_active, **gains)
+        if preset.family == "lqr":
+            return LqrLaw(CabGeometry.from_vehicle(vehicle), **gains)
+        return beyond.base_law(preset.family, preset.semi_active, gains, vehicle)
+
+    law = beyond.layered(preset, vehicle, bare)
     if gain_overrides:
         law.set_gains(**gain_overrides)
     return law

@@ -63,8 +63,13 @@ class SensorFrame:
     #                       chassis_cog, front_axle
 
 
-# noise standard deviations per unit of `sensor_noise` (which is the accelerometer sigma, m/s^2)
-NOISE_SCALE = {"acc": 1.0, "gyro": 0.01, "pos": 1e-3, "vel": 1e-2, "force": 10.0}
+# noise standard deviations per unit of `sensor_noise` (which is the accelerometer sigma, m/s^2);
+# the ratios make REALISTIC_SENSORS' 0.05 m/s^2 the sourced values of docs/cab_plant.md#sensors:
+# gyro 5e-4 rad/s, mount heights 0.5 mm (the height sensor), velocities 5 mm/s, forces 0.5 N.
+NOISE_SCALE = {"acc": 1.0, "gyro": 0.01, "pos": 1e-2, "vel": 1e-1, "force": 10.0}
+# The realistic sensor condition (accelerometer sigma m/s^2, delay in 2.5 ms steps); sources and
+# confidence in docs/cab_plant.md#sensors.
+REALISTIC_SENSORS = {"sensor_noise": 0.05, "sensor_latency_steps": 2}
 
 
 def _noise_sigmas() -> np.ndarray:
@@ -186,11 +191,13 @@ class TruckModel:
     def _measure(self) -> np.ndarray:
         return self._core.outputs()[0]
 
-    def sensors(self) -> SensorFrame:
-        """The sensor values at the current t (delayed by sensor_latency_steps, with noise)."""
-        o = self._history[0] if self.sensor_latency_steps and self._history else self._measure()
+    def sensors(self, exact: bool = False) -> SensorFrame:
+        """The sensor values at the current t (delayed by sensor_latency_steps, with noise);
+        exact: the true values now (no delay, no noise; for evaluations)."""
+        late = self.sensor_latency_steps and self._history and not exact
+        o = self._history[0] if late else self._measure()
         c = COLUMNS
-        if self.sensor_noise > 0:
+        if self.sensor_noise > 0 and not exact:
             o = o + self._rng.normal(0.0, self.sensor_noise * NOISE_SIGMAS)
             o[c["stroke"]] = o[c["upper_z"]] - o[c["lower_z"]]
             o[c["rel_v"]] = o[c["upper_v"]] - o[c["lower_v"]]

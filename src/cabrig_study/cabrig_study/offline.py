@@ -4,8 +4,8 @@ step k to t_k+1), and the ISO 2631-1 comfort value of the run.
 
 For quick offline studies: the road calibration (bench/road_rig_calibration.py) and the
 sensitivity table (bench/sensitivity.py). It evaluates the whole run from t = 0, as
-`comfort_eval report` evaluates a recorded bag, but with exact (noise-free) sensors and without
-the mux; it is not the node graph's twin to the last digit.
+`comfort_eval report` evaluates a recorded bag (the comfort from the exact B-pillar
+acceleration; the controller sees the sensors, exact or realistic), but without the mux; it is not the node graph's twin to the last digit.
 """
 
 import argparse
@@ -31,14 +31,18 @@ class CaseResult:
 
 
 def run_case(preset: str, scenario, hardware: str, duration: float, vehicle: dict | None = None,
-             configuration: str = "rig") -> CaseResult:
-    """Run `preset` (cab_controller.presets) on `hardware` over the built road_rig `scenario`
-    for `duration` s; vehicle: flat vehicle dict (default: the packaged one)."""
+             configuration: str = "rig", sensors: dict | None = None, gains: dict | None = None,
+             noise_seed: int = 0) -> CaseResult:
+    """Run `preset` (cab_controller.presets, its gains overridden by `gains`) on `hardware` over
+    the built road_rig `scenario` for `duration` s; vehicle: flat vehicle dict (default: the
+    packaged one); sensors: TruckModel's sensor_noise / sensor_latency_steps (default exact,
+    cab_plant.truck.REALISTIC_SENSORS the realistic condition), noise_seed their seed."""
     if not (np.isfinite(duration) and DT <= duration <= 3600.0):
         raise ValueError(f"duration = {duration!r} s must be between {DT} and 3600")
     vehicle = load_vehicle() if vehicle is None else vehicle
-    truck = TruckModel(vehicle, hardware, speed=scenario.speed, configuration=configuration)
-    law = make_law(preset, vehicle)
+    truck = TruckModel(vehicle, hardware, speed=scenario.speed, configuration=configuration,
+                       seed=noise_seed, **(sensors or {}))
+    law = make_law(preset, vehicle, **(gains or {}))
     n = int(round(duration / DT))
     t = np.arange(n + 1) * DT
     z, zd = scenario.posts(t)
@@ -47,12 +51,12 @@ def run_case(preset: str, scenario, hardware: str, duration: float, vehicle: dic
     acc = np.empty((n + 1, 3))
     force, stop = np.zeros(n + 1), np.zeros(n + 1)
     for k in range(n + 1):
-        s = truck.sensors()
-        acc[k] = s.imu["b_pillar"].linear_acceleration
-        force[k] = np.abs(s.damper_force).max()
-        stop[k] = np.abs(s.end_stop_force).max()
+        s, true = truck.sensors(), truck.sensors(exact=True)
+        acc[k] = true.imu["b_pillar"].linear_acceleration
+        force[k] = np.abs(true.damper_force).max()
+        stop[k] = np.abs(true.end_stop_force).max()
         if k < n:
-            truck.step(law.command(s.upper_v, s.lower_v), roads[k], roads[k + 1])
+            truck.step(law.control(s.upper_v, s.lower_v, s.stroke), roads[k], roads[k + 1])
     fs = 1.0 / DT
     aw = {a: float(np.sqrt(np.mean(weight(acc[:, i], fs, AXIS_WEIGHTING[a]) ** 2)))
           for i, a in enumerate(AXES)}
