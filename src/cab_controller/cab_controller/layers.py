@@ -15,7 +15,6 @@ from .presets import LAYER_GAINS
 from .valve import Valve
 
 
-
 def smoothstep(x) -> np.ndarray:
     """3 x^2 - 2 x^3 of x clipped to [0, 1]: 0 -> 1 with zero slope at both ends (C1)."""
     x = np.clip(x, 0.0, 1.0)

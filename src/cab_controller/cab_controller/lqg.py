@@ -20,7 +20,6 @@ from .laws import Law, _velocities, check_stroke
 from .valve import Valve
 
 
-
 class LqgLaw(Law):
     family = "lqg"
     uses_stroke = True

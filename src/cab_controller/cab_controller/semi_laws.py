@@ -4,7 +4,8 @@ SH-ADD (Savaresi & Spelta 2007, "Mixed sky-hook and ADD: approaching the filteri
 semi-active suspension", ASME J. Dyn. Syst. Meas. Control 129(4)): with the cab's corner
 acceleration a, velocity v (absolute, + up) and the relative velocity v_rel,
 
-    c = c_max  if (a^2 - alpha^2 v^2 <= 0 and v v_rel > 0) or (a^2 - alpha^2 v^2 > 0 and a v_rel > 0)
+    c = c_max  if a^2 - alpha^2 v^2 <= 0 and v v_rel > 0   (skyhook)
+             or a^2 - alpha^2 v^2 > 0 and a v_rel > 0    (ADD)
     c = c_min  otherwise,
 
 skyhook below the crossover frequency alpha, acceleration-driven damping (ADD) above it. The

@@ -2,10 +2,11 @@
 with the lockstep protocol of the node graph (the command answering the state at t_k acts in
 step k to t_k+1), and the ISO 2631-1 comfort value of the run.
 
-For quick offline studies: the road calibration (bench/road_rig_calibration.py) and the
-sensitivity table (bench/sensitivity.py). It evaluates the whole run from t = 0, as
-`comfort_eval report` evaluates a recorded bag (the comfort from the exact B-pillar
-acceleration; the controller sees the sensors, exact or realistic), but without the mux; it is not the node graph's twin to the last digit.
+For quick offline studies: the road calibration (bench/road_rig_calibration.py), the
+sensitivity table (bench/sensitivity.py) and the tuning of the laws beyond the thesis. It
+evaluates the whole run from t = 0, as `comfort_eval report` evaluates a recorded bag; the
+comfort and forces come from the exact values, the controller sees the sensors (exact or
+realistic). Without the mux, it is not the node graph's twin to the last digit.
 """
 
 import argparse
