@@ -1,5 +1,8 @@
-"""The four controller nodes: passive_controller, skyhook_controller, modal_skyhook_controller,
-lqr_controller. Thin adapters around `laws`: one command per suspension state, no wall clock.
+"""The controller nodes: passive_controller, skyhook_controller, modal_skyhook_controller,
+lqr_controller (the thesis's laws) and lqg_controller, sh_add_controller, hybrid_controller (the
+laws beyond it, cab_controller.beyond). Thin adapters around `laws`: one command per
+suspension state, no wall clock. A law that uses the strokes (the height sensors) gets them as
+the state's upper minus lower positions.
 
 The preset is chosen at start (`-p preset:=NAME`, a preset of the node's family) and names the
 node unless `-r __node:=...` is given, so `skyhook_controller --ros-args -p
@@ -20,19 +23,25 @@ from cabrig_common.plausibility import ClockGate, Implausible, check_values
 from cabrig_common.vehicle import declare_vehicle
 
 from .laws import make_law
-from .presets import GAINS, PRESETS, presets_of
+from .presets import GAINS, LAYER_GAINS, PRESETS, presets_of
 
 DEFAULT_PRESET = {
     "passive": "passive",
     "skyhook": "skyhook_active_c20",
     "modal_skyhook": "modal_active_h100_r50_p50",
     "lqr": "lqr_q1",
+    "lqg": "lqg_active",
+    "sh_add": "sh_add_semi",
+    "hybrid": "hybrid_semi",
 }
 EXECUTABLE = {
     "passive": "passive_controller",
     "skyhook": "skyhook_controller",
     "modal_skyhook": "modal_skyhook_controller",
     "lqr": "lqr_controller",
+    "lqg": "lqg_controller",
+    "sh_add": "sh_add_controller",
+    "hybrid": "hybrid_controller",
 }
 
 
@@ -77,7 +86,7 @@ class ControllerNode(CabrigNode):
                               f"valid: {', '.join(valid)}")
         super().__init__(preset)
         self.diag = Diagnostics(self)
-        vehicle = declare_vehicle(self, ("cab.", "passive_damper."))
+        vehicle = declare_vehicle(self, ("cab.", "passive_damper.", "hardware."))
         try:
             self.law = make_law(preset, vehicle)
         except ValueError as exc:
@@ -89,7 +98,8 @@ class ControllerNode(CabrigNode):
                        "clock (sim time with use_sim_time), or behind it in sim time (1 s in "
                        "real time, once the stream runs on this clock), is not answered",
                        in_range(1e-3, 10.0))]
-        plist += [Param(n, float(self.law.gains[n]), GAINS[family][n].description,
+        specs = self.law.gain_specs
+        plist += [Param(n, float(self.law.gains[n]), specs[n].description,
                         lambda v, n=n: self.law.check_gain(n, v)) for n in gain_names]
         self.params = ParamSet(self, plist, self._on_gains)
         if self.params.values["preset"] != preset:
@@ -135,8 +145,14 @@ class ControllerNode(CabrigNode):
 
     def _on_state(self, msg: JointState) -> None:
         try:
-            v = msgs.read_joint_state(msg, names.STATE_NAMES, ("velocity",))["velocity"]
+            fields = ("velocity", "position") if self.law.uses_stroke else ("velocity",)
+            state = msgs.read_joint_state(msg, names.STATE_NAMES, fields)
+            v = state["velocity"]
             check_values("velocity", v)
+            stroke = None
+            if self.law.uses_stroke:
+                check_values("position", state["position"])
+                stroke = state["position"][:4] - state["position"][4:]
             new_run = self._gate.check(msgs.to_ns(msg.header.stamp),
                                        self.get_clock().now().nanoseconds)
         except (msgs.InvalidMessage, Implausible) as exc:
@@ -148,7 +164,7 @@ class ControllerNode(CabrigNode):
         if new_run:  # time went back (a new run): start the filters afresh
             self.law.reset()
             self.diag.count("resets")
-        forces = self.law.command(v[:4], v[4:])
+        forces = self.law.control(v[:4], v[4:], stroke)
         if not np.all(np.isfinite(forces)):
             self._reject("nonfinite_commands", f"law gave non-finite forces {forces.tolist()}")
             return
@@ -163,10 +179,16 @@ class ControllerNode(CabrigNode):
 
 def _help(family: str) -> str:
     gains = "\n".join(f"  {n}: {s.description}" for n, s in GAINS[family].items()) or "  (none)"
+    layered = {layer for n in presets_of(family) for layer in PRESETS[n].layers}
+    if layered:
+        gains += "\n  and the gains of the layers of its presets (adaptive: rough_<gain> too):\n"
+        gains += "\n".join(f"  {n}: {s.description}" for layer in sorted(layered)
+                           for n, s in LAYER_GAINS[layer].items())
     return f"""
 {EXECUTABLE[family]}: {family} cab suspension controller (cabrig).
 
-Subscribes {names.STATE} (JointState, velocities of fl..rr upper/lower, m/s) and answers each
+Subscribes {names.STATE} (JointState, velocities of fl..rr upper/lower, m/s; the laws beyond
+the thesis also the positions, m: stroke = upper - lower) and answers each
 state with one command on /cab/controllers/<node name>/command (JointState fl fr rl rr, effort N,
 + pushes the cab up) stamped like the state. Invalid states are not answered (counted on
 /diagnostics). Runs alike with use_sim_time (lockstep) and in real time.
@@ -179,7 +201,7 @@ presets (default {DEFAULT_PRESET[family]}); the node is named after the preset u
   {", ".join(presets_of(family))}
 gains (ROS parameters, default from the preset, changeable live, validated):
 {gains}
-vehicle: cab.* and passive_damper.* from the vehicle parameters file (--params-file).
+vehicle: cab.*, passive_damper.* and hardware.* from the vehicle parameters file (--params-file).
 """
 
 
@@ -195,3 +217,6 @@ passive_main = _main_for("passive")
 skyhook_main = _main_for("skyhook")
 modal_skyhook_main = _main_for("modal_skyhook")
 lqr_main = _main_for("lqr")
+lqg_main = _main_for("lqg")
+sh_add_main = _main_for("sh_add")
+hybrid_main = _main_for("hybrid")
