@@ -33,7 +33,7 @@ def random_velocities(n=200):
 # --- presets -------------------------------------------------------------------------------------
 
 def test_presets_are_the_design_list_with_si_gains():
-    assert list(PRESETS) == DESIGN_PRESETS
+    assert list(PRESETS)[:len(DESIGN_PRESETS)] == DESIGN_PRESETS  # then the laws beyond it
     assert PRESETS["skyhook_active_c50"].gains == {"c_sky": 50e3}
     assert PRESETS["skyhook_semi_c5"].gains == {"c_sky": 5e3, "v0": 0.01}
     assert PRESETS["skyhook_semi_c5"].semi_active
@@ -43,8 +43,9 @@ def test_presets_are_the_design_list_with_si_gains():
     assert PRESETS["modal_semi_h10_r5_p10"].gains == {
         "c_heave": 10e3, "c_roll": 5e3, "c_pitch": 10e3, "v0": 0.01}
     assert PRESETS["lqr_q20"].gains["q_scale"] == 20 and PRESETS["lqr_q20"].gains["r_scale"] == 1
-    for p in PRESETS.values():
-        assert p.source and set(p.gains) <= set(GAINS[p.family])
+    for n in DESIGN_PRESETS:
+        p = PRESETS[n]
+        assert p.source and set(p.gains) <= set(GAINS[p.family]) and not p.layers
     assert presets_of("lqr") == ("lqr_q1", "lqr_q10", "lqr_q20")
 
 

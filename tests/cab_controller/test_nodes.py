@@ -112,6 +112,30 @@ def test_controllers_answer_each_state_like_the_offline_law(nodes, ros):
                                                      abs=1e-9)
 
 
+def test_laws_beyond_the_thesis_get_the_strokes_from_the_positions(nodes, ros):
+    started = {"tuned_active": "lqg_controller", "tuned_semi": "lqg_controller",
+               "hybrid_semi": "hybrid_controller"}
+    for preset, exe in started.items():
+        nodes.start(exe, params={"preset": preset})
+    topics = [names.controller_command_topic(n) for n in started]
+    for t in topics:
+        ros.collect(JointState, t, qos.STREAM)
+    pub = ros.node.create_publisher(JointState, names.STATE, qos.STREAM)
+    wait_matched(ros, pub, topics)
+    for preset in started:  # the probes went through the laws too: reset with a new run
+        ros.clear(names.controller_command_topic(preset))
+    stamps, vel = states(30, first_step=0)
+    pos = RNG.normal(0, 0.02, (30, 8))
+    for stamp, v, p in zip(stamps, vel, pos, strict=True):
+        pub.publish(msgs.joint_state(names.STATE_NAMES, stamp, position=p, velocity=v))
+    assert wait_for(lambda: all(len(ros.messages(t)) >= 30 for t in topics), 60.0)
+    for preset, topic in zip(started, topics, strict=True):
+        law = make_law(preset)
+        for msg, v, p in zip(ros.messages(topic), vel, pos, strict=True):
+            want = law.control(v[:4], v[4:], p[:4] - p[4:])
+            assert np.array(msg.effort) == pytest.approx(want, rel=1e-9, abs=1e-9), preset
+
+
 def test_live_gain_change_accepted_or_refused(nodes, ros):
     nodes.start("skyhook_controller", params={"preset": "skyhook_active_c20"})
     topic = names.controller_command_topic("skyhook_active_c20")

@@ -33,6 +33,7 @@ class LqgLaw(Law):
         self._P = geom.modal_estimator()
         self._x = np.zeros(9)
         self._u = deque()
+        self.x_now = np.zeros(9)  # the last estimate of the present state
         super().__init__(gains)
 
     @property
@@ -75,7 +76,7 @@ class LqgLaw(Law):
 
     def control(self, upper_v, lower_v, stroke) -> np.ndarray:
         u_v, lo_v = _velocities(upper_v, lower_v)
-        x = self.estimate(u_v, lo_v, check_stroke(stroke))
+        x = self.x_now = self.estimate(u_v, lo_v, check_stroke(stroke))
         f = -self.G @ x
         if self.semi_active:
             f = self.valve.clip(f, u_v - lo_v)

@@ -2,7 +2,8 @@
 
 Step k (docs/architecture.md, lockstep): the plant publishes its sensor frame stamped k DT_NS
 (plant_node._publish: TruckModel.sensors(), with its noise and latency); every controller node
-answers it with its law's forces for the state's velocities (nodes.ControllerNode._on_state);
+answers it with its law's forces for the state's velocities and strokes (upper - lower
+position; nodes.ControllerNode._on_state);
 the mux (cab_controller.mux.DamperMux, the node's own core) forwards the active one's, with
 its switch requests, cross-fade and fallback; the plant integrates to t_k+1 with that command
 held and the road rig's samples k and k+1 (road_rig.scenarios.Scenario.block, the node's
@@ -91,7 +92,7 @@ def run_case(case: Case) -> Recording:
         mux.state(stamp, now)
         v = np.concatenate([s.upper_v, s.lower_v])
         for name, law in laws.items():
-            forces = law.command(v[:4], v[4:])
+            forces = law.control(v[:4], v[4:], s.upper_z - s.lower_z)
             rec.commands[name][k] = forces
             mux.command(name, stamp, forces.tolist(), "", now)
         if len(out) != k + 1:
