@@ -302,3 +302,12 @@ def test_every_beyond_preset_builds_and_answers(name):
     for k in range(5):
         assert np.isfinite(law.control(u[k], lo[k], s[k])).all()
     assert set(law.gains) == set(law.gain_names)
+
+
+def test_friction_compensation_adds_the_seal_friction_on_the_estimate():
+    plain, comp = lqg(False, latency_steps=0.0), lqg(False, latency_steps=0.0, f_fric=100.0)
+    u, lo, s = random_states(1)
+    f0, f1 = plain.control(u[0], lo[0], s[0]), comp.control(u[0], lo[0], s[0])
+    x = comp.x_now
+    v_rel = GEOM.kinematics() @ (x[3:6] - x[6:9])
+    np.testing.assert_allclose(f1 - f0, 100.0 * np.tanh(v_rel / 0.01), atol=1e-9)

@@ -3,7 +3,9 @@ semi-active.
 
 Each step: the filter's update with the measurements (which are `latency_steps` old), the
 prediction of the state to now with the model and the commands given since (a Smith-predictor
-for the sensor delay), u = -G x, then the hardware's limits: active, |u| <= f_limit;
+for the sensor delay), u = -G x plus the seal friction's compensation f_fric tanh(v_rel / v_fric) on the estimated
+relative velocity (the friction model of cab_plant.hardware; semi-active: the valve is asked
+for that much less), then the hardware's limits: active, |u| <= f_limit;
 semi-active, the clipped-optimal force (Valve.clip: the valve's c_min..c_max, never putting
 power in). The filter is told the force commanded after that clip.
 """
@@ -30,7 +32,7 @@ class LqgLaw(Law):
             raise ValueError("the semi-active LQG needs the valve's range")
         self.geom, self.semi_active, self.valve, self.dt = geom, bool(semi_active), valve, dt
         self.c0 = np.asarray(c0, dtype=float)
-        self._P = geom.modal_estimator()
+        self._P, self._T = geom.modal_estimator(), geom.kinematics()
         self._x = np.zeros(9)
         self._u = deque()
         self.x_now = np.zeros(9)  # the last estimate of the present state
@@ -77,7 +79,9 @@ class LqgLaw(Law):
     def control(self, upper_v, lower_v, stroke) -> np.ndarray:
         u_v, lo_v = _velocities(upper_v, lower_v)
         x = self.x_now = self.estimate(u_v, lo_v, check_stroke(stroke))
-        f = -self.G @ x
+        # seal friction -f_fric tanh(v_rel / v_fric) on the estimated v_rel, compensated
+        v_rel = self._T @ (x[3:6] - x[6:9])
+        f = -self.G @ x + self.gains["f_fric"] * np.tanh(v_rel / self.gains["v_fric"])
         if self.semi_active:
             f = self.valve.clip(f, u_v - lo_v)
         else:

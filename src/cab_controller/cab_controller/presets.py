@@ -56,6 +56,8 @@ GAINS: Mapping[str, Mapping[str, GainSpec]] = MappingProxyType({
         "latency_steps": GainSpec("sensor delay the estimate is predicted over, 2.5 ms steps "
                                   "(integer)", False, 40.0),
         "f_limit": GainSpec("active: corner force limit of the command, N", True),
+        "f_fric": GainSpec("seal-friction compensation: the friction force expected, N"),
+        "v_fric": GainSpec("seal-friction compensation: its tanh velocity, m/s", True, 1.0),
     },
     "sh_add": {
         "alpha": GainSpec("SH-ADD crossover frequency alpha, rad/s (Savaresi & Spelta 2007)", True),
@@ -138,7 +140,7 @@ def _build() -> dict[str, Preset]:
 # defaults of the LQG family: the realistic sensors (docs/cab_plant.md#sensors)
 LQG_DEFAULTS = {"q_acc": 1.0, "q_vel": 1.0, "q_stroke": 1.0, "r_force": 1.0, "chassis_hz": 2.0,
                 "w_cab": 1.0, "w_chassis": 3.0, "sigma_stroke": 7e-4, "sigma_vel": 5e-3,
-                "latency_steps": 2.0, "f_limit": 3900.0}
+                "latency_steps": 2.0, "f_limit": 3900.0, "f_fric": 0.0, "v_fric": 0.01}
 STROKE_DEFAULTS = {"s_on": 0.025, "s_full": 0.038, "c_firm": 12000.0, "k_barrier": 0.0}
 
 
@@ -158,7 +160,8 @@ def _beyond() -> list[Preset]:
         Preset("skyhook_active_c20_stroke", "skyhook", False,
                {"c_sky": 20e3, **STROKE_DEFAULTS, "k_barrier": 2e6},
                "Table 4.1 subcase 2 with the stroke layer", ("stroke",)),
-        *(Preset(name, family, semi, gains, source, layers)
+        *(Preset(name, family, semi, {**(LQG_DEFAULTS if family == "lqg" else {}), **gains},
+                 source, layers)
           for name, (family, semi, gains, source, layers) in TUNED.items()),
     ]
 

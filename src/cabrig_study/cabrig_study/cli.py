@@ -29,6 +29,8 @@ EPILOG = """studies:
   --full    the thesis's matrix: every subcase of Tables 4.1-4.5 on both roads (36 runs per
             seed), the handling subcases on lane_change_1s and lane_change_3s, Case 6 (Table
             4.6) on the long dip (35 runs, deterministic: first seed only): 179 runs with 4 seeds
+  --beyond  the laws beyond the thesis (cabrig_study.beyond; its own options: --beyond --help):
+            the thesis's law on ideal and on realistic hardware, the tuned presets, offline
 seeds: the random roads (less, badly) run every controller on each seed (--seeds N: N seeds from
 --seed; or --seed-list); each controller run is compared with the passive run of the same road
 and seed, and the report gives means with 95 % confidence intervals over the seeds. The lane
@@ -101,6 +103,11 @@ def build_runs(a) -> list[plan.Run]:
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if "--beyond" in argv:  # the study beyond the thesis (its own options, --beyond --help)
+        from . import beyond
+
+        return beyond.main([x for x in argv if x != "--beyond"])
     a = parser().parse_args(argv)
     try:
         runs = build_runs(a)

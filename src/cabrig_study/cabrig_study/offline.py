@@ -20,6 +20,7 @@ from cabrig_common.names import DT
 from cabrig_common.vehicle import load_vehicle
 from comfort_eval.iso2631 import AXIS_WEIGHTING, combined, weight
 from comfort_eval.metrics import AXES
+from comfort_eval.metrics_handling import peak, roll_pitch
 
 
 @dataclass(frozen=True)
@@ -29,6 +30,8 @@ class CaseResult:
     max_force_n: float    # largest |damper force| of any corner after the first second
     max_stop_force_n: float  # largest |end-stop force|
     stop_contact_s: float    # s, time any corner touched a stop
+    max_roll_rad: float = 0.0  # largest |global roll| of the cab (cab_cog orientation)
+    stop_trace: np.ndarray | None = None  # (K + 1,) N, largest |end-stop force| per step
 
 
 def run_case(preset: str, scenario, hardware: str, duration: float, vehicle: dict | None = None,
@@ -49,11 +52,12 @@ def run_case(preset: str, scenario, hardware: str, duration: float, vehicle: dic
     z, zd = scenario.posts(t)
     steer = scenario.steering(t)
     roads = [RoadInput(z[k], zd[k], steer[k]) for k in range(n + 1)]
-    acc = np.empty((n + 1, 3))
+    acc, quat = np.empty((n + 1, 3)), np.empty((n + 1, 4))
     force, stop = np.zeros(n + 1), np.zeros(n + 1)
     for k in range(n + 1):
         s, true = truck.sensors(), truck.sensors(exact=True)
         acc[k] = true.imu["b_pillar"].linear_acceleration
+        quat[k] = true.imu["cab_cog"].orientation
         force[k] = np.abs(true.damper_force).max()
         stop[k] = np.abs(true.end_stop_force).max()
         if k < n:
@@ -62,7 +66,8 @@ def run_case(preset: str, scenario, hardware: str, duration: float, vehicle: dic
     aw = {a: float(np.sqrt(np.mean(weight(acc[:, i], fs, AXIS_WEIGHTING[a]) ** 2)))
           for i, a in enumerate(AXES)}
     return CaseResult(combined(aw), aw, float(force[t >= 1.0].max(initial=0.0)),
-                      float(stop.max()), float(np.count_nonzero(stop > 0) * DT))
+                      float(stop.max()), float(np.count_nonzero(stop > 0) * DT),
+                      peak(roll_pitch(quat)[0]), stop)
 
 
 def at_least_one(text: str) -> int:
