@@ -95,9 +95,12 @@ def main(argv=None) -> None:
         base["long_dip"] = run_case("passive", build("long_dip"), "passive", DIP_S)
     fixed = TUNED[f"tuned_{a.kind}"][2]
 
+    # the rough road tunes the adaptive layer's rough-road set (rough_*), the rest the smooth one
+    prefix = "rough_" if a.road == "badly" else ""
+
     def gains(trial) -> dict:
         if a.grid:
-            return {k: trial.suggest_float(k, min(v), max(v)) for k, v in GRID.items()}
+            return {prefix + k: trial.suggest_float(k, min(v), max(v)) for k, v in GRID.items()}
         return space(trial, a.kind)
 
     def objective(trial):

@@ -5,7 +5,9 @@ hardware with exact sensors, the same law on the realistic hardware (`semi_activ
 with the realistic sensors (cab_plant.truck.REALISTIC_SENSORS), and the tuned preset
 (`tuned_semi`, `tuned_active`) on the realistic hardware and sensors; passive on the passive
 hardware is the baseline of every row. The random roads run on seeds the tuning never saw
-(bench/tune_beyond.py trains on 101, 102); the long dip and the 1 s lane change (flat roads) once.
+(bench/tune_beyond.py trains on 101): passive and the tuned rows on --seeds, the thesis's
+law's rows on the first --thesis-seeds of them; the long dip and the 1 s lane change (flat
+roads) once.
 Offline (cabrig_study.offline.run_case), on `--jobs` processes. Writes beyond.md (every number
 as the mean over the seeds with its 95 % Student-t interval, Δav paired by seed, and the
 issue's targets met or missed), beyond.json, the Pareto plot of comfort against peak force
@@ -56,23 +58,30 @@ def _job(args) -> tuple:
     return key, out
 
 
-def jobs(seeds, duration: float) -> list[tuple]:
+def row_seeds(label: str, seeds, thesis_seeds: int) -> list[int]:
+    """The seeds a row runs on: the thesis's law's rows on the first thesis_seeds only."""
+    return seeds[:thesis_seeds] if label.startswith("thesis") else seeds
+
+
+def jobs(seeds, duration: float, thesis_seeds: int) -> list[tuple]:
     out = []
     for row in (PASSIVE, *ROWS):
         _, label, preset, hw, real = row
         for road in ROADS:
             out += [((row[0], label, road, s), road, s, preset, hw, real, duration)
-                    for s in seeds]
+                    for s in row_seeds(label, seeds, thesis_seeds)]
         out += [((row[0], label, sc, seeds[0]), sc, seeds[0], preset, hw, real, None)
                 for sc in FLAT]
     return out
 
 
-def summarise(runs: dict, seeds) -> dict:
+def summarise(runs: dict, seeds, thesis_seeds: int) -> dict:
     """Per row and road: av, dav (paired by seed), F_max, end stops, roll; intervals."""
     out = {}
+    all_seeds = seeds
     for system, label, *_ in ROWS:
         row = {}
+        seeds = row_seeds(label, all_seeds, thesis_seeds)
         for road in ROADS:
             base = [runs["passive", "passive", road, s]["av"] for s in seeds]
             mine = [runs[system, label, road, s] for s in seeds]
@@ -80,7 +89,7 @@ def summarise(runs: dict, seeds) -> dict:
             row[road] = {"dav": mean_ci(dav, what="dav"), "av": mean_ci([m["av"] for m in mine]),
                          "f_max": mean_ci([m["f_max"] for m in mine]),
                          "f_max_all": max(m["f_max"] for m in mine),
-                         "stop_max": max(m["stop_max"] for m in mine)}
+                         "stop_max": max(m["stop_max"] for m in mine), "n": len(seeds)}
         for sc in FLAT:
             b, m = runs["passive", "passive", sc, seeds[0]], runs[system, label, sc, seeds[0]]
             row[sc] = {"dav": 100 * (m["av"] / b["av"] - 1), "stop_max": m["stop_max"],
@@ -125,20 +134,22 @@ def targets(summary: dict) -> list[tuple[str, str, str, bool]]:
 
 
 def report(summary: dict, seeds, duration: float) -> str:
-    lines = [f"Offline, {len(seeds)} held-out seeds ({', '.join(map(str, seeds))}), {duration:g} s "
-             "per random road; mean ± 95 % t-interval half-width; dav paired by seed against "
-             "passive; F_max the mean over the seeds of each run's largest corner force.", "",
-             "| system | row | dav less [%] | dav badly [%] | F_max less [N] | F_max badly [N] "
+    lines = [f"Offline, held-out seeds {', '.join(map(str, seeds))} (n per row in the table), "
+             f"{duration:g} s per random road; mean ± 95 % t-interval half-width; dav paired by "
+             "seed against passive; F_max the mean over the seeds of each run's largest corner "
+             "force.", "",
+             "| system | row | n | dav less [%] | dav badly [%] | F_max less [N] | F_max badly [N] "
              "| long dip: dav [%], stop peak [N] | lane change 1 s: peak roll [deg] |",
-             "|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|"]
     for (system, label), row in summary.items():
         d, lc = row["long_dip"], row["lane_change_1s"]
         lines.append(
-            f"| {system} | {label} | {_iv(row['less']['dav'])} | {_iv(row['badly']['dav'])} | "
-            f"{pm(row['less']['f_max'].mean, _hw(row['less']['f_max']), '.0f')} | "
-            f"{pm(row['badly']['f_max'].mean, _hw(row['badly']['f_max']), '.0f')} | "
+            f"| {system} | {label} | {row['less']['n']} | {_iv(row['less']['dav'])} | "
+            f"{_iv(row['badly']['dav'])} | {_pmf(row['less']['f_max'])} | "
+            f"{_pmf(row['badly']['f_max'])} | "
             f"{d['dav']:+.1f}, {d['stop_max']:.0f} (passive {d['stop_max_passive']:.0f}) | "
-            f"{np.degrees(lc['roll_max']):.2f} (passive {np.degrees(lc['roll_max_passive']):.2f}) |")
+            f"{np.degrees(lc['roll_max']):.2f} "
+            f"(passive {np.degrees(lc['roll_max_passive']):.2f}) |")
     lines += ["", "| target | measured | verdict |", "|---|---|---|"]
     lines += [f"| {t} | {m} | {v} |" for t, m, v, _ in targets(summary)]
     return "\n".join(lines) + "\n"
@@ -146,6 +157,10 @@ def report(summary: dict, seeds, duration: float) -> str:
 
 def _hw(i):
     return None if i.low is None else (i.high - i.low) / 2
+
+
+def _pmf(i) -> str:
+    return pm(i.mean, _hw(i), ".0f")
 
 
 def plots(summary: dict, runs: dict, seeds, out: Path) -> None:
@@ -179,19 +194,21 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="cabrig_study --beyond", description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=at_least_one, default=8, help="held-out seeds 1..N")
     p.add_argument("--duration", type=float, default=10.0, help="s per random-road run")
+    p.add_argument("--thesis-seeds", type=at_least_one, default=4,
+                   help="seeds of the thesis's law's rows (the first N of --seeds)")
     p.add_argument("--jobs", type=at_least_one, default=2)
     p.add_argument("--out", default="bags/beyond/report")
     a = p.parse_args(argv)
     seeds = list(range(1, a.seeds + 1))
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    todo = jobs(seeds, a.duration)
+    todo = jobs(seeds, a.duration, a.thesis_seeds)
     runs = {}
     with ProcessPoolExecutor(a.jobs) as pool:
         for i, (key, res) in enumerate(pool.map(_job, todo), 1):
             runs[key] = res
             print(f"beyond: {i}/{len(todo)} {key}: av {res['av']:.4f}", flush=True)
-    summary = summarise(runs, seeds)
+    summary = summarise(runs, seeds, a.thesis_seeds)
     text = report(summary, seeds, a.duration)
     (out / "beyond.md").write_text(text)
     (out / "beyond.json").write_text(json.dumps(
