@@ -260,7 +260,8 @@ def test_valve_lag_lead_by_hand_and_against_the_plant_valve():
     hw.S[0, :, 0] = 3000.0
     extra = hw.hold(-c[None, :] * v, v, False, DT)
     # the force held = extra - c_nom v = -c_mean v + friction
-    friction = -VEHICLE["hardware.semi_active.f_friction"] * np.tanh(0.2 / VEHICLE["passive_damper.v_friction"])
+    v_f = VEHICLE["passive_damper.v_friction"]
+    friction = -VEHICLE["hardware.semi_active.f_friction"] * np.tanh(0.2 / v_f)
     np.testing.assert_allclose(-(extra - friction - hw.c_nom * v) / v, 3500.0, rtol=1e-9)
 
 

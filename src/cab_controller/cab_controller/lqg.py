@@ -3,11 +3,11 @@ semi-active.
 
 Each step: the filter's update with the measurements (which are `latency_steps` old), the
 prediction of the state to now with the model and the commands given since (a Smith-predictor
-for the sensor delay), u = -G x plus the seal friction's compensation f_fric tanh(v_rel / v_fric) on the estimated
-relative velocity (the friction model of cab_plant.hardware; semi-active: the valve is asked
-for that much less), then the hardware's limits: active, |u| <= f_limit;
-semi-active, the clipped-optimal force (Valve.clip: the valve's c_min..c_max, never putting
-power in). The filter is told the force commanded after that clip.
+for the sensor delay), u = -G x plus the seal friction's compensation f_fric tanh(v_rel /
+v_fric) on the estimated relative velocity (the friction model of cab_plant.hardware;
+semi-active: the valve is asked for that much less), then the hardware's limits: active,
+|u| <= f_limit; semi-active, the clipped-optimal force (Valve.clip: the valve's c_min..c_max,
+never putting power in). The filter is told the force commanded after that clip.
 """
 
 from collections import deque
