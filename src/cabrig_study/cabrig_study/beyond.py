@@ -163,21 +163,27 @@ def _pmf(i) -> str:
     return pm(i.mean, _hw(i), ".0f")
 
 
-def plots(summary: dict, runs: dict, seeds, out: Path) -> None:
+def pareto_plot(summary: dict, out: Path) -> None:
+    """Comfort (dav) against peak force per row: colour the row, marker the road."""
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    for (system, label), row in summary.items():
+    for n, ((system, label), row) in enumerate(summary.items()):
         for road, marker in (("less", "o"), ("badly", "s")):
             f, d = row[road]["f_max"], row[road]["dav"]
             ax.errorbar(f.mean, d.mean, yerr=_hw(d) or 0, xerr=_hw(f) or 0, fmt=marker,
-                        label=f"{system}: {label}, {road}", capsize=3)
+                        color=f"C{n}", label=f"{system}: {label}, {road}", capsize=3)
     ax.set_xlabel("peak corner force F_max [N]")
     ax.set_ylabel("dav against passive [%]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=6)
     fig.tight_layout()
     fig.savefig(out / "beyond_pareto.png", dpi=120)
+
+
+def long_dip_plot(summary: dict, runs: dict, seeds, out: Path) -> None:
+    import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     for key in [("passive", "passive")] + list(summary):
         tr = np.asarray(runs[(*key, "long_dip", seeds[0])]["stop_trace"])
@@ -214,6 +220,7 @@ def main(argv=None) -> int:
     (out / "beyond.json").write_text(json.dumps(
         {" | ".join(map(str, k)): {n: v for n, v in r.items() if n != "stop_trace"}
          for k, r in runs.items()}, indent=1))
-    plots(summary, runs, seeds, out)
+    pareto_plot(summary, out)
+    long_dip_plot(summary, runs, seeds, out)
     print(text)
     return 0
