@@ -10,8 +10,12 @@ compensation), on the realistic hardware (`semi_active` / `active`) and sensors
 
 Runs offline (cabrig_study.offline.run_case: comfort from the exact B-pillar acceleration, the
 law on the noisy, delayed sensors). The held-out validation is bench/validate_beyond.py.
+With --grid --road less|badly it searches q_acc x q_vel (GRID) on one road: less tunes the
+smooth-road set of the adaptive layer, badly its rough-road set (rough_q_acc, rough_q_vel).
 Usage: python bench/tune_beyond.py semi|active [--trials N] [--seeds 101,102] [--duration S]
-(the shipped presets: 8 trials, 10 s runs, seed 101, on the shared, overloaded 2-core machine)
+       [--grid --road less|badly] [--out FILE]
+(the shipped presets: --grid on each road, 10 s runs, seed 101, on the shared, overloaded 2-core
+machine; the TPE objective below was run for a few trials only)
 """
 
 import argparse
