@@ -21,7 +21,7 @@ from cab_controller.laws import make_law
 from cab_controller.presets import PRESETS
 
 from .engine import Case
-from .rigargs import HARDWARE, default_hardware
+from .launch.options import HARDWARE, default_hardware
 
 KEYS = ("presets", "gains", "roads", "seeds", "first_seed", "speeds", "hardware", "duration")
 BASELINE = "passive"

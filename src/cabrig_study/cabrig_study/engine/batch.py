@@ -25,9 +25,15 @@ from .loop import road_samples
 _IMU = [(IMUS[key][0], b) for key, b in IMU_COLUMNS.items()]
 
 
+# the families engine.kernel.pack has in array form (the thesis's laws, without layers); the
+# others (cab_controller.beyond) run through the protocol loop
+BATCH_FAMILIES = ("passive", "skyhook", "modal_skyhook", "lqr")
+
+
 def batchable(case: Case) -> bool:
+    p = PRESETS[case.preset]
     return (len(case.candidates) == 1 and not case.switches and case.sensor_noise == 0
-            and case.sensor_latency_steps == 0)
+            and case.sensor_latency_steps == 0 and p.family in BATCH_FAMILIES and not p.layers)
 
 
 def group_key(case: Case) -> tuple:
