@@ -1,15 +1,17 @@
 """Design of the LQG laws (cab_controller.lqg): the cab on its suspensions with the chassis
 motion at the mounts, an LQR on it, and the steady-state Kalman filter for the noisy sensors.
 
-The thesis's LQR (eqs 2.66-2.71) takes the chassis as ground and its state from a
-pseudo-integrator; its sec 7 proposes a model with the chassis motion. Here, in the thesis's
-modal coordinates (geometry.py, P and T of eqs 2.21, 2.34-2.39), the state is
+The thesis's LQR (eqs 2.66, 2.67, 2.68, 2.69, 2.70, 2.71) takes the chassis as ground and its
+state from a pseudo-integrator; its sec 7 proposes a model with the chassis motion. Here, in the
+thesis's modal coordinates (geometry.py, P and T of eqs 2.21, 2.34, 2.35, 2.36, 2.37, 2.38,
+2.39), the state is
 
     x = (q_s, w, w_c): q_s = P stroke (relative heave, roll, pitch), w = P v_upper (the cab's
         modal velocities), w_c = P v_lower (the chassis's at the mounts), 9 states,
 
     q_s' = w - w_c
-    M w' = -K q_s - C0 (w - w_c) + T' u          (eqs 2.26-2.31 with the chassis moving)
+    M w' = -K q_s - C0 (w - w_c) + T' u          (eqs 2.26, 2.27, 2.28, 2.29, 2.30, 2.31,
+                                                  the chassis moving)
     w_c' = -a w_c + noise                         (first-order Gauss-Markov, a = 2 pi chassis_hz)
 
 K = T' diag(k) T (+ the stabiliser in roll), C0 = T' diag(c0) T the damping that is there
@@ -35,7 +37,8 @@ A_REF, V_REF, S_REF, F_REF = 1.0, 0.1, 0.04, 1000.0  # m/s^2, m/s, m, N: the cos
 
 
 def modal_stiffness(geom: CabGeometry) -> np.ndarray:
-    """K (3x3) = T' diag(k) T plus the cab stabiliser on roll (eq 2.26-2.28's stiffness)."""
+    """K (3x3) = T' diag(k) T plus the cab stabiliser on roll (the stiffness of eqs 2.26, 2.27,
+    2.28)."""
     T = geom.kinematics()
     K = T.T @ np.diag(geom.corner_stiffness) @ T
     K[1, 1] += geom.k_arb

@@ -16,7 +16,7 @@ Hybrid (Goncalves & Ahmadian 2003, "A hybrid control policy for semi-active vehi
 suspensions", Shock and Vibration 10(1)): F = mix F_sky + (1 - mix) F_gnd with the skyhook
 force -c_sky v_upper where it dissipates (v_upper v_rel >= 0) and the groundhook force
 +c_gnd v_lower (the reaction of -c_gnd v_lower on the chassis) where it dissipates
-(v_lower v_rel <= 0), 0 elsewhere (eqs 2.76-2.78's gating for each part).
+(v_lower v_rel <= 0), 0 elsewhere (the gating of eqs 2.76, 2.77, 2.78 for each part).
 
 Both end in Valve.clip: what the valve can do, never putting power in.
 """

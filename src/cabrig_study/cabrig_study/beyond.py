@@ -25,8 +25,8 @@ from cab_plant.truck import REALISTIC_SENSORS
 from comfort_eval.stats import mean_ci, pm
 from road_rig.scenarios import build
 
-from .offline import at_least_one, run_case
 from .launch.options import default_configuration
+from .offline import at_least_one, run_case
 
 ROADS = ("less", "badly")
 # (system, row label, preset, hardware, realistic sensors)
