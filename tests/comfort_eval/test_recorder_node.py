@@ -250,7 +250,12 @@ def test_sigkill_leaves_readable_chunks_and_repair_restores(nodes, plant, tmp_pa
 
 def test_real_plant_lockstep_with_back_pressure_loses_nothing(nodes, tmp_path):
     """plant + road rig + passive controller + damper_mux in lockstep, wait_for_recorder:=true:
-    every message the plant published is in the bag, with exact step stamps."""
+    every message the plant published is in the bag, with exact step stamps.
+
+    The plant waits for all three state subscribers (controller, mux, recorder), as rig.sh
+    has it wait: with the default (one) it could publish state 0 before the controller's
+    subscription matched; the controller never answered step 0, the plant stepped fail-safe
+    after step_timeout and the bag's command topics began at step 1 (flaky under load)."""
     sim = {"use_sim_time": True}
     bag = tmp_path / "bag"
     duration = 2.0
@@ -275,10 +280,12 @@ def test_real_plant_lockstep_with_back_pressure_loses_nothing(nodes, tmp_path):
             "step_timeout": 10.0,
             "startup_timeout": 60.0,
             "wait_for_recorder": True,
+            "state_subscribers": 3,
         },
     )
     t0 = time.monotonic()
     assert plant.wait(120) == 0, nodes.output(plant)[-3000:]
+    assert "within step_timeout" not in nodes.output(plant), nodes.output(plant)[-3000:]
     wall = time.monotonic() - t0
     steps = round(duration / names.DT) + 1  # states at t = 0 .. duration
     cmd = names.controller_command_topic("passive")

@@ -1,0 +1,414 @@
+"""Soak benchmark (issue 14): one long run of the rig.sh graph, measured from its bag and a probe.
+
+Starts `scripts/rig.sh` (realtime by default, for `--minutes` of wall time from the first
+state, then stopped with SIGINT as Ctrl-C would: rig.sh exits 130 with the bag closed; or
+lockstep for `--sim-hours` of sim time, to its end: exit 0) with hot standby
+(skyhook_active_c20 behind the mux, passive the fallback), and measures:
+
+- state interval: differences of the recorded `/cab/suspension/state` stamps (the plant's
+  clock at publication: wall time in realtime, k * 2.5 ms in lockstep), p50/p99/max; missed
+  steps: gaps > 1.5 periods (their count and the steps they skip); in lockstep also the wall
+  time between the probe's receipt of consecutive states (its p50/p99/max and x real time);
+- the plant's own counters from its last /diagnostics in the bag: deadline misses (realtime: a
+  400 Hz tick more than 2 periods after the last), fail-safe steps, stale commands, timeouts;
+  the mux's fallbacks and timeouts;
+- command latency: the wall time from a state's publication to the arrival, at a probe
+  subscriber in this process (a subscriber like the plant, same transport), of the
+  /cab/damper/command that the mux forwarded for that state (stamped like it). Realtime:
+  arrival - the state's stamp (the plant's wall clock when it published it). Lockstep (sim-time
+  stamps): arrival of the command - arrival of the state at the probe (the plant's state -> the
+  controller -> the mux -> the probe, without the first hop). The probe's own executor delay
+  is included: the figure is an upper bound of what the plant sees;
+- RSS of every process of the graph (rig.sh and its descendants, /proc/<pid>/status VmRSS)
+  every `--rss-every` s, with its least-squares slope in kB/min after the first minute;
+- the machine load (1-min load average) while it ran.
+
+Prints the figures and writes them as JSON (`--json`). The machine is shared: read the load
+beside every figure.
+
+    source scripts/env.sh
+    python bench/soak.py                                # realtime, 10 min
+    python bench/soak.py --mode lockstep --sim-hours 1  # lockstep, 1 h of sim time
+"""
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from array import array
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from cabrig_common import dds, names
+from cabrig_common.names import DT_NS
+
+REPO = Path(__file__).resolve().parents[1]
+RIG = REPO / "scripts" / "rig.sh"
+WARMUP_S = 60.0  # s wall: RSS samples before this are start-up, not growth
+TRANSIENT = {"sleep"}  # rig.sh's poll interval: a new process every 0.2 s
+
+
+def parse_args(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog="Figures: see the module docstring (bench/soak.py).")
+    ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
+    ap.add_argument("--minutes", type=float, default=10.0,
+                    help="realtime: wall minutes of the run (default 10)")
+    ap.add_argument("--sim-hours", type=float, default=1.0,
+                    help="lockstep: hours of sim time (default 1)")
+    ap.add_argument("--scenario", default="less", help="road scenario (default less)")
+    ap.add_argument("--controller", action="append",
+                    help="controller preset, repeatable (default: skyhook_active_c20 and "
+                    "passive, hot standby)")
+    ap.add_argument("--bag", type=Path,
+                    help="keep the bag here (default: a temporary directory, deleted)")
+    ap.add_argument("--json", type=Path, help="write the figures here (default: "
+                    "bags/soak/<mode>_<UTC time>.json)")
+    ap.add_argument("--rss-every", type=float, default=5.0, help="s between RSS samples")
+    ap.add_argument("--domain", type=int, default=150 + os.getpid() % 50,
+                    help="ROS_DOMAIN_ID (default 150 + pid %% 50)")
+    a = ap.parse_args(argv)
+    for name in ("minutes", "sim_hours", "rss_every"):
+        v = getattr(a, name)
+        if not 0 < v <= 24 * 60:
+            ap.error(f"--{name.replace('_', '-')} must be in (0, 1440], got {v:g}")
+    if not 0 <= a.domain <= 232:
+        ap.error(f"--domain must be in [0, 232], got {a.domain}")
+    if a.bag is not None and a.bag.exists():
+        ap.error(f"--bag {a.bag} exists")
+    a.controller = a.controller or ["skyhook_active_c20", "passive"]
+    a.duration = a.minutes * 60 if a.mode == "realtime" else a.sim_hours * 3600
+    # realtime: a plant that misses ticks takes longer than its duration in steps: the soak
+    # stops it after a.duration of wall time; the plant's own end lies beyond
+    a.plant_duration = a.duration * (4 if a.mode == "realtime" else 1)
+    return a
+
+
+# ---- the probe: a subscriber like the plant ----------------------------------------------------
+class Probe:
+    """Receipt times of states and forwarded commands (raw CDR, stamps read from the bytes)."""
+
+    def __init__(self, realtime: bool):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from sensor_msgs.msg import JointState
+
+        from cabrig_common import qos
+        from comfort_eval.recorder import leading_stamp_ns
+
+        self.realtime = realtime
+        self._stamp = leading_stamp_ns
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node("soak_probe", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.latency_ns = array("q")
+        self.step_wall_ns = array("q")  # lockstep: wall time between consecutive states
+        self.newest_ns = None  # newest state stamp
+        self.first_ns = None
+        self._pending = {}  # lockstep: state stamp -> receipt (ns)
+        self._last_state = None  # (stamp, receipt)
+        self._state_sub = None
+        self._qos, self._type = qos.STREAM, JointState
+        # the state subscription comes with the first command: before it, the plant counts
+        # its state subscribers to start, and the probe must not stand in for a controller
+        self.node.create_subscription(JointState, names.DAMPER_COMMAND, self._on_command,
+                                      qos.STREAM, raw=True)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        while self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # shut down while spinning
+                break
+
+    def _on_state(self, raw):
+        now, stamp = time.time_ns(), self._stamp(raw)
+        if self.first_ns is None:
+            self.first_ns = stamp
+        self.newest_ns = stamp
+        if self._last_state is not None and stamp == self._last_state[0] + DT_NS:
+            self.step_wall_ns.append(now - self._last_state[1])
+        self._last_state = (stamp, now)
+        if not self.realtime:
+            self._pending[stamp] = now
+            if len(self._pending) > 4000:  # states whose command never came
+                for s in [s for s in self._pending if s < stamp - 2000 * DT_NS]:
+                    del self._pending[s]
+
+    def _on_command(self, raw):
+        now, stamp = time.time_ns(), self._stamp(raw)
+        if self._state_sub is None:
+            self._state_sub = self.node.create_subscription(
+                self._type, names.STATE, self._on_state, self._qos, raw=True)
+        if self.realtime:
+            self.latency_ns.append(now - stamp)
+            self.newest_ns = stamp
+            if self.first_ns is None:
+                self.first_ns = stamp
+        elif stamp in self._pending:
+            self.latency_ns.append(now - self._pending.pop(stamp))
+
+    def close(self):
+        import rclpy
+
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+        self._thread.join(2.0)
+
+
+# ---- processes and their memory ----------------------------------------------------------------
+def descendants(pid: int) -> list[int]:
+    """`pid` and every process below it (/proc/<pid>/task/*/children)."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        try:
+            for task in os.listdir(f"/proc/{p}/task"):
+                with open(f"/proc/{p}/task/{task}/children") as f:
+                    todo += [int(c) for c in f.read().split()]
+        except OSError:
+            continue
+    return out
+
+
+def label(pid: int) -> str | None:
+    """A process's name for the report: the executable, or the node name it was given."""
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            argv = [a.decode(errors="replace") for a in f.read().split(b"\0") if a]
+    except OSError:
+        return None
+    if not argv:
+        return None
+    for a in argv:
+        if a.startswith("__node:="):
+            return a.split(":=", 1)[1]
+    words = [Path(a).name for a in argv[:3]]
+    for w in words:
+        if w.endswith("_node") or w in ("damper_mux", "controller_select", "rig.sh"):
+            return w
+    return words[-1] if words[0] in ("python", "python3", "bash") else words[0]
+
+
+def rss_kb(pid: int) -> int | None:
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
+class Sampler(threading.Thread):
+    """Every `period` s: the RSS of each process of the graph, and the load average."""
+
+    def __init__(self, root: int, period: float):
+        super().__init__(daemon=True)
+        self.root, self.period = root, period
+        self.t0 = time.monotonic()
+        self.rss: dict[str, list[tuple[float, int]]] = {}
+        self.load: list[float] = []
+        self.stop = threading.Event()
+
+    def run(self):
+        while not self.stop.is_set():
+            t = time.monotonic() - self.t0
+            self.load.append(os.getloadavg()[0])
+            seen = {}
+            for pid in descendants(self.root):
+                name, kb = label(pid), rss_kb(pid)
+                if name and kb:
+                    n = seen[name] = seen.get(name, 0) + 1
+                    key = name if n == 1 else f"{name}#{n}"  # e.g. a ros2-run wrapper
+                    self.rss.setdefault(key, []).append((t, kb))
+            self.stop.wait(self.period)
+
+
+def rss_figures(rss: dict, warmup_s: float) -> dict:
+    """Per process: first, last and peak RSS (kB) and the slope (kB/min) after the warm-up."""
+    out = {}
+    for name, samples in sorted(rss.items()):
+        if len(samples) < 3 or name in TRANSIENT:
+            continue  # rig.sh's short-lived helpers (option checks, subshells, sleep)
+        t, kb = np.array(samples, dtype=float).T
+        late = t >= min(warmup_s, t[-1] / 2)
+        slope = float(np.polyfit(t[late] / 60, kb[late], 1)[0]) if late.sum() >= 3 else None
+        out[name] = {"first_kb": int(kb[0]), "last_kb": int(kb[-1]), "peak_kb": int(kb.max()),
+                     "slope_kb_per_min": None if slope is None else round(slope, 1),
+                     "samples": int(t.size)}
+    return out
+
+
+# ---- figures -------------------------------------------------------------------------------
+def spread_ms(ns) -> dict:
+    """p50, p99, max of a set of durations (ns) in ms; n."""
+    x = np.asarray(ns, dtype=float) * 1e-6
+    if x.size == 0:
+        return {"n": 0}
+    p50, p99 = np.percentile(x, [50, 99])
+    return {"n": int(x.size), "p50_ms": round(float(p50), 3), "p99_ms": round(float(p99), 3),
+            "max_ms": round(float(x.max()), 3)}
+
+
+def bag_figures(bag: Path) -> dict:
+    """State intervals and gaps from the recorded stamps; the last diagnostics of each node."""
+    from comfort_eval.bagio import BagReader
+
+    reader = BagReader(bag)
+    stamps = np.fromiter((t for _, t, _ in reader.messages([names.STATE], raw=True)),
+                         dtype=np.int64)
+    gaps = np.diff(stamps)
+    long = gaps[gaps > 1.5 * DT_NS]
+    last = {}
+    for _, _, msg in reader.messages([names.DIAGNOSTICS]):
+        for st in msg.status:
+            last[st.name] = {kv.key: kv.value for kv in st.values}
+    return {"states": int(stamps.size), "interval": spread_ms(gaps),
+            "gaps_over_1.5_periods": int(long.size),
+            "steps_in_gaps": int(np.round(long / DT_NS).sum() - long.size),
+            "diagnostics": last}
+
+
+def counter(diag: dict, node: str, key: str) -> int | None:
+    v = diag.get(node, {}).get(key)
+    return None if v is None else int(float(v))
+
+
+def summarise(a, rc: int, wall_s: float, bagf: dict, probe: Probe, sampler: Sampler) -> dict:
+    diag = bagf.pop("diagnostics")
+    sim_s = (bagf["states"] - 1) * DT_NS * 1e-9 if a.mode == "lockstep" else None
+    minutes = (wall_s if a.mode == "realtime" else sim_s) / 60
+    plant = {k: counter(diag, "plant_node", k) for k in (
+        "steps", "deadline_misses", "failsafe_steps", "failsafe_count", "stale_commands",
+        "timeouts", "road_starvation", "rejected_commands", "recorder_waits")}
+    per_min = {k: round(v / minutes, 2) for k, v in plant.items()
+               if v is not None and k != "steps" and minutes > 0}
+    load = np.array(sampler.load or [os.getloadavg()[0]])
+    out = {
+        "mode": a.mode, "scenario": a.scenario, "controllers": a.controller,
+        "rig_exit_status": rc, "wall_s": round(wall_s, 1),
+        "duration_requested_s": a.duration,
+        "load_1min": {"mean": round(float(load.mean()), 2), "max": round(float(load.max()), 2),
+                      "min": round(float(load.min()), 2)},
+        "cores": os.cpu_count(), **bagf,
+        "plant": plant, "plant_per_minute": per_min,
+        "mux": {k: counter(diag, "damper_mux", k) for k in ("fallbacks", "timeouts",
+                                                            "forwarded", "skipped_steps")},
+        "command_latency": spread_ms(probe.latency_ns),
+        "rss": rss_figures(sampler.rss, WARMUP_S),
+    }
+    if a.mode == "lockstep":
+        out["sim_s"] = round(sim_s, 3)
+        out["x_real_time"] = round(sim_s / wall_s, 3)
+        out["step_wall"] = spread_ms(probe.step_wall_ns)
+    return out
+
+
+def print_figures(f: dict) -> None:
+    iv, lat = f["interval"], f["command_latency"]
+    lines = [f"soak {f['mode']}: rig.sh exit {f['rig_exit_status']}, {f['wall_s']} s wall, "
+             f"{f['states']} states; load {f['load_1min']['mean']} "
+             f"(max {f['load_1min']['max']}) on {f['cores']} cores"]
+    if f["mode"] == "lockstep":
+        sw = f["step_wall"]
+        lines.append(f"  {f['sim_s']} s sim time, {f['x_real_time']}x real time; step wall "
+                     f"p50 {sw.get('p50_ms')} p99 {sw.get('p99_ms')} max {sw.get('max_ms')} ms")
+    lines += [
+        f"  state interval p50 {iv.get('p50_ms')} p99 {iv.get('p99_ms')} max {iv.get('max_ms')} "
+        f"ms; gaps > 1.5 periods: {f['gaps_over_1.5_periods']} ({f['steps_in_gaps']} steps)",
+        f"  plant: {f['plant']}",
+        f"  per minute: {f['plant_per_minute']}",
+        f"  mux: {f['mux']}",
+        f"  command latency p50 {lat.get('p50_ms')} p99 {lat.get('p99_ms')} max "
+        f"{lat.get('max_ms')} ms (n {lat['n']})",
+        "  RSS [kB]: first / last / peak, slope after the first minute [kB/min]:"]
+    for name, r in f["rss"].items():
+        lines.append(f"    {name:28s} {r['first_kb']:8d} {r['last_kb']:8d} {r['peak_kb']:8d} "
+                     f"{r['slope_kb_per_min']}")
+    print("\n".join(lines), flush=True)
+
+
+def rig_command(a, bag: Path) -> list[str]:
+    cmd = [str(RIG), "--scenario", a.scenario, "--bag", str(bag), "--quiet",
+           "--duration", f"{a.plant_duration:g}", "--timeout", f"{300 + 30 * a.duration:g}"]
+    for c in a.controller:
+        cmd += ["--controller", c]
+    return cmd + (["--realtime"] if a.mode == "realtime" else [])
+
+
+def run(a) -> dict:
+    os.environ.update(ROS_DOMAIN_ID=str(a.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    dds.apply_network_defaults()
+    tmp = None if a.bag else Path(tempfile.mkdtemp(prefix="soak_"))
+    bag = a.bag or tmp / "bag"
+    probe = Probe(a.mode == "realtime")
+    log = open(Path(tempfile.gettempdir()) / f"soak_rig_{os.getpid()}.log", "w")
+    rig = subprocess.Popen(rig_command(a, bag), stdout=log, stderr=subprocess.STDOUT,
+                           start_new_session=True)
+    sampler = Sampler(rig.pid, a.rss_every)
+    sampler.start()
+    t0 = time.monotonic()
+    try:
+        with tqdm(total=round(a.duration), unit="s", desc=f"soak {a.mode}") as bar:
+            while rig.poll() is None:
+                time.sleep(1.0)
+                if probe.first_ns is None:
+                    continue
+                done = min(round((probe.newest_ns - probe.first_ns) * 1e-9), bar.total)
+                bar.update(done - bar.n)
+                if a.mode == "realtime" and done >= bar.total:
+                    os.killpg(rig.pid, signal.SIGINT)  # rig.sh stops its nodes, closes the bag
+                    rig.wait(120)
+        rc = rig.returncode
+    finally:
+        if rig.poll() is None:  # interrupted: rig.sh stops its nodes on SIGINT
+            os.killpg(rig.pid, signal.SIGINT)
+            rig.wait(60)
+        sampler.stop.set()
+        sampler.join(5)
+        probe.close()
+        log.close()
+    wall = time.monotonic() - t0
+    if rc != (130 if a.mode == "realtime" else 0):
+        print(Path(log.name).read_text()[-3000:], file=sys.stderr)
+    try:
+        figures = summarise(a, rc, wall, bag_figures(bag), probe, sampler)
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+    figures["finished_utc"] = datetime.now(UTC).isoformat(timespec="seconds")
+    return figures
+
+
+def main(argv=None) -> int:
+    a = parse_args(argv)
+    figures = run(a)
+    print_figures(figures)
+    path = a.json or REPO / "bags" / "soak" / f"{a.mode}_{datetime.now(UTC):%Y%m%d_%H%M%S}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(figures, indent=1))
+    print(f"figures: {path}")
+    return 0 if figures["rig_exit_status"] == (130 if a.mode == "realtime" else 0) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
