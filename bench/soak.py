@@ -48,7 +48,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from cabrig_common import dds, names
+from cabrig_common import dds, names, procs
 from cabrig_common.names import DT_NS
 
 REPO = Path(__file__).resolve().parents[1]
@@ -173,49 +173,14 @@ class Probe:
 
 
 # ---- processes and their memory ----------------------------------------------------------------
-def descendants(pid: int) -> list[int]:
-    """`pid` and every process below it (/proc/<pid>/task/*/children)."""
-    out, todo = [], [pid]
-    while todo:
-        p = todo.pop()
-        out.append(p)
-        try:
-            for task in os.listdir(f"/proc/{p}/task"):
-                with open(f"/proc/{p}/task/{task}/children") as f:
-                    todo += [int(c) for c in f.read().split()]
-        except OSError:
-            continue
-    return out
-
-
 def label(pid: int) -> str | None:
-    """A process's name for the report: the executable, or the node name it was given."""
-    try:
-        with open(f"/proc/{pid}/cmdline", "rb") as f:
-            argv = [a.decode(errors="replace") for a in f.read().split(b"\0") if a]
-    except OSError:
-        return None
+    """A process's name for the report: the node name it was given, or the executable."""
+    argv = procs.cmdline(pid)
     if not argv:
         return None
-    for a in argv:
-        if a.startswith("__node:="):
-            return a.split(":=", 1)[1]
-    words = [Path(a).name for a in argv[:3]]
-    for w in words:
-        if w.endswith("_node") or w in ("damper_mux", "controller_select", "rig.sh"):
-            return w
-    return words[-1] if words[0] in ("python", "python3", "bash") else words[0]
-
-
-def rss_kb(pid: int) -> int | None:
-    try:
-        with open(f"/proc/{pid}/status") as f:
-            for line in f:
-                if line.startswith("VmRSS:"):
-                    return int(line.split()[1])
-    except OSError:
-        return None
-    return None
+    words = [Path(a).name for a in argv[:2]]
+    return procs.node_name(argv) or (words[-1] if words[0].startswith(("python", "bash"))
+                                     else words[0])
 
 
 class Sampler(threading.Thread):
@@ -234,8 +199,8 @@ class Sampler(threading.Thread):
             t = time.monotonic() - self.t0
             self.load.append(os.getloadavg()[0])
             seen = {}
-            for pid in descendants(self.root):
-                name, kb = label(pid), rss_kb(pid)
+            for pid in procs.descendants(self.root):
+                name, kb = label(pid), procs.rss_kb(pid)
                 if name and kb:
                     n = seen[name] = seen.get(name, 0) + 1
                     key = name if n == 1 else f"{name}#{n}"  # e.g. a ros2-run wrapper

@@ -98,10 +98,15 @@ def _graph_guard(request, monkeypatch):
     yield
 
 
+def next_domain() -> int:
+    """A ROS_DOMAIN_ID no other test of this session uses (1 ... 200)."""
+    return 1 + (_DOMAIN_BASE + next(_domain_counter)) % 200  # Fast DDS allows 0..232
+
+
 @pytest.fixture
 def ros_domain(monkeypatch):
     """A ROS_DOMAIN_ID of this test's own (set in os.environ, so child processes inherit it)."""
-    domain = 1 + (_DOMAIN_BASE + next(_domain_counter)) % 200  # Fast DDS allows 0..232
+    domain = next_domain()
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"])
     return domain

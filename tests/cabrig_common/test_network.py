@@ -17,9 +17,9 @@ from rosutil import TestNode
 from sensor_msgs.msg import JointState
 
 from cabrig_common import dds, msgs, names, qos
+from cabrig_common.procs import SHM, shm_files_locked_by
 
 NS = "{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}"
-SHM = Path("/dev/shm")
 LOOPBACK = ipaddress.ip_address("127.0.0.1")
 
 
@@ -245,32 +245,14 @@ def test_clean_shm_removes_dead_owners_files_and_keeps_held_ones():
             f.unlink(missing_ok=True)
 
 
-def _shm_files_locked_by(pid: int) -> set[Path]:
-    """/dev/shm lock files (`*_el`, `*_sl`) that process `pid` holds (/proc/locks)."""
-    by_inode = {}
-    for f in SHM.iterdir():
-        try:
-            by_inode[f.stat().st_ino] = f
-        except OSError:
-            continue
-    held = set()
-    for line in Path("/proc/locks").read_text().splitlines():
-        cols = line.split()
-        if len(cols) >= 6 and cols[1] == "FLOCK" and cols[4] == str(pid):
-            f = by_inode.get(int(cols[5].split(":")[2]))
-            if f is not None and f.name.startswith("fastrtps_"):
-                held.add(f)
-    return held
-
-
 @pytest.mark.skipif(not SHM.is_dir(), reason="no /dev/shm")
 def test_sigkilled_node_segments_are_cleaned_live_ones_stay(nodes):
     victim = _start_controller(nodes)
     survivor = nodes.start("passive_controller", params={"preset": "passive"})
-    assert wait_for(lambda: _shm_files_locked_by(victim.pid) and
-                    _shm_files_locked_by(survivor.pid), 30)
-    left = {f for f in _shm_files_locked_by(victim.pid) if f.name.endswith("_el")}
-    kept = _shm_files_locked_by(survivor.pid)
+    assert wait_for(lambda: shm_files_locked_by(victim.pid) and
+                    shm_files_locked_by(survivor.pid), 30)
+    left = {f for f in shm_files_locked_by(victim.pid) if f.name.endswith("_el")}
+    kept = shm_files_locked_by(survivor.pid)
     victim.send_signal(signal.SIGKILL)
     victim.wait(10)
     # what a SIGKILL leaves behind; another live participant of Fast DDS may reclaim some of

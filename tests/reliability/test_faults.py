@@ -1,15 +1,14 @@
 """Fault injection on real node processes (issue 14): bad start-up values, single implausible
-messages, floods, a killed controller under rig.sh. Each failed on the code before the fix.
+messages, floods (SIGKILLs under rig.sh: test_kill.py). Each failed on the code before the fix.
 """
 
 import math
 import os
-import signal
 import subprocess
 import time
 
 import pytest
-from conftest import BIN, REPO, NodeProcesses, wait_for
+from conftest import BIN, NodeProcesses, wait_for
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from rosutil import TestNode
@@ -228,56 +227,6 @@ def test_plant_refuses_progress_of_unpublished_steps(nodes: NodeProcesses, ros_d
         assert proc.poll() is None
     finally:
         t.close()
-
-
-def children(pid):
-    """PIDs of the children of process `pid` (all its threads)."""
-    out = []
-    for task in os.listdir(f"/proc/{pid}/task"):
-        try:
-            with open(f"/proc/{pid}/task/{task}/children") as f:
-                out += [int(c) for c in f.read().split()]
-        except OSError:
-            pass
-    return out
-
-
-def cmdline(pid):
-    try:
-        with open(f"/proc/{pid}/cmdline", "rb") as f:
-            return f.read().replace(b"\0", b" ").decode(errors="replace")
-    except OSError:
-        return ""
-
-
-def test_rig_sh_hot_standby_survives_a_killed_controller(ros_domain, tmp_path):
-    """SIGKILL of the active controller: the mux falls back, rig.sh reports the event and
-    completes (before: rig.sh failed the run 0.2 s after the death)."""
-    bag = tmp_path / "bag"
-    rig = subprocess.Popen(
-        [str(REPO / "scripts" / "rig.sh"), "--scenario", "less", "--controller",
-         "skyhook_active_c20", "--controller", "passive", "--duration", "3", "--step-timeout",
-         "0.5", "--quiet", "--bag", str(bag)],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    try:
-        plant_log = tmp_path / "bag.logs" / "plant.log"
-        assert wait_for(lambda: plant_log.exists()
-                        and "inputs present" in plant_log.read_text(), 90)
-        victim = [c for c in children(rig.pid) if "skyhook_controller" in cmdline(c)]
-        assert len(victim) == 1, [cmdline(c) for c in children(rig.pid)]
-        os.kill(victim[0], signal.SIGKILL)
-        out, _ = rig.communicate(timeout=150)
-    finally:
-        if rig.poll() is None:
-            os.killpg(rig.pid, signal.SIGINT)
-            rig.wait(30)
-    assert rig.returncode == 0, out[-3000:]
-    assert "controller skyhook_active_c20 died" in out
-    events = (bag / "logs" / "events.log").read_text()
-    assert "skyhook_active_c20 died" in events and "s wall after the start" in events
-    mux_log = (bag / "logs" / "damper_mux.log").read_text()
-    assert "falling back to passive" in mux_log
-    assert math.isfinite(float(events.split(" at ")[1].split()[0]))
 
 
 def test_road_rig_ignores_a_clock_far_ahead(nodes: NodeProcesses, ros_domain):
