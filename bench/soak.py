@@ -66,6 +66,9 @@ def parse_args(argv=None):
                     help="realtime: wall minutes of the run (default 10)")
     ap.add_argument("--sim-hours", type=float, default=1.0,
                     help="lockstep: hours of sim time (default 1)")
+    ap.add_argument("--max-minutes", type=float, default=1440.0,
+                    help="lockstep: stop (SIGINT, exit 130) after this many wall minutes "
+                    "from the first state and report the sim time reached (default 1440)")
     ap.add_argument("--scenario", default="less", help="road scenario (default less)")
     ap.add_argument("--controller", action="append",
                     help="controller preset, repeatable (default: skyhook_active_c20 and "
@@ -78,7 +81,7 @@ def parse_args(argv=None):
     ap.add_argument("--domain", type=int, default=150 + os.getpid() % 50,
                     help="ROS_DOMAIN_ID (default 150 + pid %% 50)")
     a = ap.parse_args(argv)
-    for name in ("minutes", "sim_hours", "rss_every"):
+    for name in ("minutes", "sim_hours", "rss_every", "max_minutes"):
         v = getattr(a, name)
         if not 0 < v <= 24 * 60:
             ap.error(f"--{name.replace('_', '-')} must be in (0, 1440], got {v:g}")
@@ -312,6 +315,11 @@ def print_figures(f: dict) -> None:
     print("\n".join(lines), flush=True)
 
 
+def expected_status(a) -> tuple[int, ...]:
+    """rig.sh's exit status of a good soak: 130 when the soak stopped it (SIGINT)."""
+    return (130,) if a.mode == "realtime" else (0, 130)
+
+
 def rig_command(a, bag: Path) -> list[str]:
     cmd = [str(RIG), "--scenario", a.scenario, "--bag", str(bag), "--quiet",
            "--duration", f"{a.plant_duration:g}", "--timeout", f"{300 + 30 * a.duration:g}"]
@@ -332,15 +340,18 @@ def run(a) -> dict:
     sampler = Sampler(rig.pid, a.rss_every)
     sampler.start()
     t0 = time.monotonic()
+    first = None  # wall time of the first state
     try:
         with tqdm(total=round(a.duration), unit="s", desc=f"soak {a.mode}") as bar:
             while rig.poll() is None:
                 time.sleep(1.0)
                 if probe.first_ns is None:
                     continue
+                first = first or time.monotonic()
                 done = min(round((probe.newest_ns - probe.first_ns) * 1e-9), bar.total)
                 bar.update(done - bar.n)
-                if a.mode == "realtime" and done >= bar.total:
+                if (a.mode == "realtime" and done >= bar.total
+                        or time.monotonic() - first > a.max_minutes * 60):
                     os.killpg(rig.pid, signal.SIGINT)  # rig.sh stops its nodes, closes the bag
                     rig.wait(120)
         rc = rig.returncode
@@ -353,7 +364,7 @@ def run(a) -> dict:
         probe.close()
         log.close()
     wall = time.monotonic() - t0
-    if rc != (130 if a.mode == "realtime" else 0):
+    if rc not in expected_status(a):
         print(Path(log.name).read_text()[-3000:], file=sys.stderr)
     try:
         figures = summarise(a, rc, wall, bag_figures(bag), probe, sampler)
@@ -372,7 +383,7 @@ def main(argv=None) -> int:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(figures, indent=1))
     print(f"figures: {path}")
-    return 0 if figures["rig_exit_status"] == (130 if a.mode == "realtime" else 0) else 1
+    return 0 if figures["rig_exit_status"] in expected_status(a) else 1
 
 
 if __name__ == "__main__":

@@ -2,13 +2,15 @@
 messages, floods (SIGKILLs under rig.sh: test_kill.py). Each failed on the code before the fix.
 """
 
+import json
 import math
 import os
 import subprocess
+import sys
 import time
 
 import pytest
-from conftest import BIN, NodeProcesses, wait_for
+from conftest import REPO, NodeProcesses, wait_for
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from rosutil import TestNode
@@ -20,6 +22,7 @@ from cabrig_common.names import DT_NS
 
 pytestmark = pytest.mark.graph
 NS = 1_000_000_000
+FORKSTART = REPO / "tests" / "forkstart.py"
 A = [100.0, 200.0, 300.0, 400.0]
 P = [10.0, 20.0, 30.0, 40.0]
 
@@ -46,27 +49,18 @@ BAD_START = [
 
 
 @pytest.fixture(scope="module")
-def start_results(tmp_path_factory):
-    """Run every BAD_START case, a few processes at a time; (exit code, output) by case."""
+def start_results():
+    """Run every BAD_START case at once, each a process of its own (tests/forkstart.py: the
+    imports paid once); (exit status, output) by case."""
     # a domain outside the ros_domain fixture's 1 ... 200 (module scope: one for all cases)
     domain = str(201 + os.getpid() % 31)
     env = {**os.environ, "ROS_DOMAIN_ID": domain, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    results, batch = {}, 5
-    for i in range(0, len(BAD_START), batch):
-        procs = {}
-        for case in BAD_START[i:i + batch]:
-            exe, key, value = case
-            procs[case] = subprocess.Popen([str(BIN / exe), "--ros-args", "-p", f"{key}:={value}"],
-                                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                           env=env, text=True, start_new_session=True)
-        for case, proc in procs.items():
-            try:
-                out, _ = proc.communicate(timeout=60)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                out, _ = proc.communicate()
-            results[case] = (proc.returncode, out)
-    return results
+    commands = [[exe, "--ros-args", "-p", f"{key}:={value}"] for exe, key, value in BAD_START]
+    done = subprocess.run([sys.executable, str(FORKSTART)], env=env, capture_output=True,
+                          text=True, timeout=300,
+                          input=json.dumps({"commands": commands, "timeout": 120}))
+    assert done.returncode == 0, done.stderr[-3000:]
+    return dict(zip(BAD_START, json.loads(done.stdout), strict=True))
 
 
 @pytest.mark.parametrize("case", BAD_START, ids=lambda c: f"{c[0]}-{c[1]}={c[2]}")
