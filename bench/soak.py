@@ -125,8 +125,8 @@ class Probe:
         self._last_state = None  # (stamp, receipt)
         self._state_sub = None
         self._qos, self._type = qos.STREAM, JointState
-        # the state subscription comes with the first command: before it, the plant counts
-        # its state subscribers to start, and the probe must not stand in for a controller
+        # lockstep: the state subscription comes with the first command (before it, the plant
+        # counts its state subscribers to start: the probe must not stand in for a controller)
         self.node.create_subscription(JointState, names.DAMPER_COMMAND, self._on_command,
                                       qos.STREAM, raw=True)
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -155,7 +155,7 @@ class Probe:
 
     def _on_command(self, raw):
         now, stamp = time.time_ns(), self._stamp(raw)
-        if self._state_sub is None:
+        if self._state_sub is None and not self.realtime:  # realtime: the stamp is the time
             self._state_sub = self.node.create_subscription(
                 self._type, names.STATE, self._on_state, self._qos, raw=True)
         if self.realtime:

@@ -17,8 +17,10 @@ summary lines, DIR/logs/, DIR/logs/events.log) and the bag:
 """
 
 import os
+import shutil
 import signal
 import subprocess
+import tempfile
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -60,6 +62,7 @@ class Run:
     returncode: int | None = None
     out: str = ""
     acknowledged: list = field(default_factory=list)  # ns acknowledged at each kill
+    log: Path | None = None  # rig.sh's output
     graph: set = field(default_factory=set)  # identities of the run's processes
     shm: set = field(default_factory=set)  # Fast DDS lock files they held
     error: str = ""
@@ -82,19 +85,24 @@ def snapshot(run: Run, root: int) -> None:
             run.shm |= procs.shm_files_locked_by(pid)
 
 
-def drive(run: Run, domain: int) -> None:
-    """Start rig.sh, kill each victim at its time, wait for rig.sh's end."""
+def start(run: Run, domain: int) -> subprocess.Popen:
+    """Start the case's rig.sh run (its output to a file beside the bag)."""
     c = run.case
     cmd = [str(REPO / "scripts" / "rig.sh"), "--scenario", "less", "--duration", f"{c.duration:g}",
            "--step-timeout", "2", "--quiet", "--bag", str(run.bag)]
     for name in c.controllers:
         cmd += ["--controller", name]
-    log = run.bag.parent / f"{run.bag.name}.rig.out"
-    with open(log, "w") as out:
-        rig = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, start_new_session=True,
-                               env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
+    run.log = run.bag.parent / f"{run.bag.name}.rig.out"
+    with open(run.log, "w") as out:
+        return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
+                                start_new_session=True,
+                                env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
+
+
+def drive(run: Run, rig: subprocess.Popen) -> None:
+    """Kill each victim of the run at its time, wait for rig.sh's end."""
     try:
-        for victim, at in c.kills:
+        for victim, at in run.case.kills:
             if not wait_for(lambda at=at: rig.poll() is not None
                             or (read_progress(run.bag) or -1) >= at * 1e9, 240, 0.05):
                 run.error = f"no progress to {at} s within 240 s"
@@ -110,17 +118,32 @@ def drive(run: Run, domain: int) -> None:
         if rig.poll() is None:
             os.killpg(rig.pid, signal.SIGINT)  # rig.sh stops the nodes it started
             rig.wait(60)
-        run.out = log.read_text()
+        run.out = run.log.read_text()
+
+
+def start_runs(tmp: Path) -> tuple[dict, list]:
+    """Start every case's run at once (Popen here, the kills in threads); (runs, threads)."""
+    runs, threads = {}, []
+    for name, case in CASES.items():
+        runs[name] = run = Run(case, tmp / name)
+        rig = start(run, next_domain())
+        threads.append(threading.Thread(target=drive, args=(run, rig), daemon=True))
+        threads[-1].start()
+    return runs, threads
+
+
+def start_early(config) -> None:
+    """Called once the suite is collected (tests/conftest.py): the runs' start-up (~30 node
+    processes, CPU) overlaps the tests before this module, which mostly wait for theirs."""
+    tmp = Path(tempfile.mkdtemp(prefix="cabrig_kill_"))
+    config.add_cleanup(lambda: shutil.rmtree(tmp, ignore_errors=True))
+    config.cabrig_kill_runs = start_runs(tmp)
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("kill")
-    out = {name: Run(case, tmp / name) for name, case in CASES.items()}
-    threads = [threading.Thread(target=drive, args=(run, next_domain()), daemon=True)
-               for run in out.values()]
-    for t in threads:
-        t.start()
+def runs(request, tmp_path_factory):
+    early = getattr(request.config, "cabrig_kill_runs", None)
+    out, threads = early or start_runs(tmp_path_factory.mktemp("kill"))
     for t in threads:
         t.join(600)
     dds.clean_shm()  # the killed nodes' stale segments (rig.sh's own clean is at its start)

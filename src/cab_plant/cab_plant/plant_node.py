@@ -455,8 +455,10 @@ class PlantNode(CabrigNode):
         if subscribers < self.params.values["state_subscribers"]:
             want = self.params.values["state_subscribers"]
             missing.append(f"{want - subscribers} more subscriber(s) of {names.STATE}")
-        if self._progress_sub is not None and self._progress_sub.get_publisher_count() == 0:
-            missing.append(f"a publisher of {names.RECORDER_PROGRESS}")
+        if self._progress_sub is not None:  # lossless: every subscriber gets step 0
+            if self._progress_sub.get_publisher_count() == 0:
+                missing.append(f"a publisher of {names.RECORDER_PROGRESS}")
+            missing += self.out.unmatched(self)
         return missing
 
     def _road_qos_problems(self) -> list[str]:

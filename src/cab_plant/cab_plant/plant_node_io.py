@@ -105,6 +105,19 @@ class PlantPublisher:
         self._stops_pub = node.create_publisher(JointState, names.END_STOPS, qos.STREAM)
         self.state_pub = node.create_publisher(JointState, names.STATE, qos.STREAM)
 
+    def unmatched(self, node) -> list[str]:
+        """Subscriptions the ROS graph shows that a publisher of the step has not matched yet:
+        a step published now would not reach them (a writer sends to the readers it matched;
+        under load that can lag the graph, and the subscriber's own side, by seconds)."""
+        pubs = [self._clock, self.state_pub, self._applied_pub, self._stops_pub,
+                *(pub for _, _, pub in self._imus)]
+        out = []
+        for pub in filter(None, pubs):
+            n = node.count_subscribers(pub.topic_name) - pub.get_subscription_count()
+            if n > 0:
+                out.append(f"{n} subscriber(s) of {pub.topic_name} to match")
+        return out
+
     def publish(self, frame, stamp_ns: int) -> None:
         """Stamp every message with `stamp_ns`, fill it from `frame` and publish it."""
         stamp = stamp_bytes(stamp_ns)

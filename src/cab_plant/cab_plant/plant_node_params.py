@@ -50,7 +50,8 @@ PARAMS = (
           "older than this is stale: dampers fail-safe / road held (reported); a command stamped "
           "further ahead of the wall clock is refused", duration(1.0, 1e-3)),
     Param("wait_for_recorder", False, "lockstep: also wait for a /bag_recorder/progress publisher "
-          "and never run more than recorder_max_lead steps ahead of what it has stored",
+          "and every subscriber of the step's topics to match, and never run more than "
+          "recorder_max_lead steps ahead of what it has stored",
           read_only=True),
     Param("recorder_max_lead", 40, "steps, how far the published state may run ahead of the "
           "recorder's progress", integer(1, 100_000)),
