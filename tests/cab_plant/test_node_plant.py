@@ -276,11 +276,21 @@ def test_realtime_stale_command_failsafe_and_sigterm(nodes, peer):
 
 
 def test_recorder_back_pressure(nodes, peer):
+    """Also: step 0 waits for every subscription of the step's topics to match; one the
+    plant's writer cannot match (transient local against volatile) holds it until it goes."""
     p = peer(command=skyhook)
     progress = p.tn.node.create_publisher(Clock, names.RECORDER_PROGRESS, qos.EVENTS)
+    unmatched = TestNode("unmatched_subscriber")
+    unmatched.collect(JointState, names.DAMPER_APPLIED, qos.STREAM_HISTORY)
     proc = nodes.start("plant_node", params={"hardware_front": "active", "wait_for_recorder": True,
                                              "recorder_max_lead": 10, "duration": 0.2})
     p.start_road()
+    try:
+        assert wait_for(lambda: f"1 subscriber(s) of {names.DAMPER_APPLIED} to match"
+                        in nodes.output(proc), 60), nodes.output(proc)[-2000:]
+        assert not p.states
+    finally:
+        unmatched.close()
     assert wait_for(lambda: len(p.states) == 10, 30)  # steps 0..9: at most 10 ahead of "none"
     assert not wait_for(lambda: len(p.states) > 10, 1.0)
     # progress names published steps only (a later one is refused, see tests/reliability)
