@@ -43,16 +43,6 @@ def pytest_sessionstart(session):
     os.environ["CABRIG_SHM_CLEANED"] = "1"  # rig.sh runs of the tests skip it (scripts/env.sh)
 
 
-def pytest_collection_finish(session):
-    """A selected test module that defines `start_early(config)` (tests/reliability/test_kill.py)
-    starts its background work now, beside the tests that run before it."""
-    modules = {item.module for item in session.items if getattr(item, "module", None)}
-    for module in sorted(modules, key=lambda m: m.__name__):
-        hook = getattr(module, "start_early", None)
-        if hook is not None:
-            hook(session.config)
-
-
 @pytest.hookimpl(tryfirst=True)  # before `-m` deselects by marker
 def pytest_collection_modifyitems(items):
     for item in items:

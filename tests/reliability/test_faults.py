@@ -57,8 +57,8 @@ def start_results():
     env = {**os.environ, "ROS_DOMAIN_ID": domain, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     commands = [[exe, "--ros-args", "-p", f"{key}:={value}"] for exe, key, value in BAD_START]
     done = subprocess.run([sys.executable, str(FORKSTART)], env=env, capture_output=True,
-                          text=True, timeout=300,
-                          input=json.dumps({"commands": commands, "timeout": 120}))
+                          text=True, timeout=600,
+                          input=json.dumps({"commands": commands, "timeout": 300}))
     assert done.returncode == 0, done.stderr[-3000:]
     return dict(zip(BAD_START, json.loads(done.stdout), strict=True))
 

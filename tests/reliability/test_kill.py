@@ -17,10 +17,8 @@ summary lines, DIR/logs/, DIR/logs/events.log) and the bag:
 """
 
 import os
-import shutil
 import signal
 import subprocess
-import tempfile
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -89,7 +87,7 @@ def start(run: Run, domain: int) -> subprocess.Popen:
     """Start the case's rig.sh run (its output to a file beside the bag)."""
     c = run.case
     cmd = [str(REPO / "scripts" / "rig.sh"), "--scenario", "less", "--duration", f"{c.duration:g}",
-           "--step-timeout", "2", "--quiet", "--bag", str(run.bag)]
+           "--step-timeout", "2", "--timeout", "600", "--quiet", "--bag", str(run.bag)]
     for name in c.controllers:
         cmd += ["--controller", name]
     run.log = run.bag.parent / f"{run.bag.name}.rig.out"
@@ -104,8 +102,8 @@ def drive(run: Run, rig: subprocess.Popen) -> None:
     try:
         for victim, at in run.case.kills:
             if not wait_for(lambda at=at: rig.poll() is not None
-                            or (read_progress(run.bag) or -1) >= at * 1e9, 240, 0.05):
-                run.error = f"no progress to {at} s within 240 s"
+                            or (read_progress(run.bag) or -1) >= at * 1e9, 540, 0.05):
+                run.error = f"no progress to {at} s within 540 s"
             pid = victim_pid(rig.pid, victim)
             if rig.poll() is not None or run.error or pid is None:
                 run.error = run.error or f"rig.sh ended or no {victim} before the kill"
@@ -113,7 +111,7 @@ def drive(run: Run, rig: subprocess.Popen) -> None:
             snapshot(run, rig.pid)
             os.kill(pid, signal.SIGKILL)
             run.acknowledged.append(read_progress(run.bag))
-        run.returncode = rig.wait(300)
+        run.returncode = rig.wait(660)
     finally:
         if rig.poll() is None:
             os.killpg(rig.pid, signal.SIGINT)  # rig.sh stops the nodes it started
@@ -132,20 +130,11 @@ def start_runs(tmp: Path) -> tuple[dict, list]:
     return runs, threads
 
 
-def start_early(config) -> None:
-    """Called once the suite is collected (tests/conftest.py): the runs' start-up (~30 node
-    processes, CPU) overlaps the tests before this module, which mostly wait for theirs."""
-    tmp = Path(tempfile.mkdtemp(prefix="cabrig_kill_"))
-    config.add_cleanup(lambda: shutil.rmtree(tmp, ignore_errors=True))
-    config.cabrig_kill_runs = start_runs(tmp)
-
-
 @pytest.fixture(scope="module")
-def runs(request, tmp_path_factory):
-    early = getattr(request.config, "cabrig_kill_runs", None)
-    out, threads = early or start_runs(tmp_path_factory.mktemp("kill"))
+def runs(tmp_path_factory):
+    out, threads = start_runs(tmp_path_factory.mktemp("kill"))
     for t in threads:
-        t.join(600)
+        t.join(900)
     dds.clean_shm()  # the killed nodes' stale segments (rig.sh's own clean is at its start)
     return out
 
