@@ -6,10 +6,12 @@ it, so `./test.sh -m "not graph"` runs the unit tests alone. Tests using the `no
 autouse guard `_graph_guard` makes an unmarked test that does start one fail (see there).
 """
 
+import fcntl
 import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from functools import cache
 from importlib.metadata import entry_points
@@ -98,18 +100,37 @@ def _graph_guard(request, monkeypatch):
     yield
 
 
-def next_domain() -> int:
-    """A ROS_DOMAIN_ID no other test of this session uses (1 ... 200)."""
-    return 1 + (_DOMAIN_BASE + next(_domain_counter)) % 200  # Fast DDS allows 0..232
+class DomainClaim:
+    """A ROS_DOMAIN_ID (1 ... 200) that no other test holds on this machine, this session's or
+    another's (the machine is shared: two graphs in one domain see each other's topics, e.g. a
+    recorder stored another test's states). Held by an exclusive lock on
+    <tmp>/cabrig_ros_domain_<d>.lock (not inherited by child processes) until `release()`."""
+
+    def __init__(self):
+        for _ in range(200):
+            domain = 1 + (_DOMAIN_BASE + next(_domain_counter)) % 200  # Fast DDS: 0 ... 232
+            lock = open(Path(tempfile.gettempdir()) / f"cabrig_ros_domain_{domain}.lock", "w")
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                lock.close()
+                continue
+            self.domain, self._lock = domain, lock
+            return
+        raise RuntimeError("every ROS domain 1 ... 200 is held by another test")
+
+    def release(self) -> None:
+        self._lock.close()
 
 
 @pytest.fixture
 def ros_domain(monkeypatch):
     """A ROS_DOMAIN_ID of this test's own (set in os.environ, so child processes inherit it)."""
-    domain = next_domain()
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    claim = DomainClaim()
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(claim.domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"])
-    return domain
+    yield claim.domain
+    claim.release()
 
 
 class NodeProcesses:

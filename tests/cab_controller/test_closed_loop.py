@@ -14,7 +14,7 @@ the plant runs with wait_for_recorder:=true (back-pressure, docs/architecture.md
 """
 
 import numpy as np
-from conftest import wait_for
+from conftest import DomainClaim, wait_for
 from rosgraph_msgs.msg import Clock
 from rosutil import TestNode
 from sensor_msgs.msg import JointState
@@ -73,10 +73,11 @@ def heave_velocity_rms(probe) -> tuple[float, int]:
 
 def test_passive_benchmark_and_active_skyhook_lowers_heave_velocity(nodes, monkeypatch,
                                                                      ros_domain):
-    runs = {}
+    runs, claims = {}, [DomainClaim() for _ in list(GRAPHS)[1:]]  # A runs in ros_domain
+    domains = [ros_domain, *(c.domain for c in claims)]
     try:
-        for i, graph in enumerate(GRAPHS):
-            runs[graph] = start_graph(nodes, monkeypatch, 1 + (ros_domain + 67 * i) % 200, graph)
+        for domain, graph in zip(domains, GRAPHS, strict=True):
+            runs[graph] = start_graph(nodes, monkeypatch, domain, graph)
         rms = {}
         for graph, (probe, plant, mux) in runs.items():
             plant.wait(120)
@@ -91,6 +92,9 @@ def test_passive_benchmark_and_active_skyhook_lowers_heave_velocity(nodes, monke
     finally:
         for probe, _, _ in runs.values():
             probe.close()
+        nodes.stop_all()
+        for claim in claims:
+            claim.release()
     print(f"heave velocity r.m.s. over {DURATION} s of `less`: passive hardware {rms['A']:.4f}, "
           f"active + passive law {rms['B']:.4f}, active + skyhook_active_c20 {rms['C']:.4f} m/s")
     assert rms["A"] > 1e-3  # the road excites the cab

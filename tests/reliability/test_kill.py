@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
-from conftest import REPO, next_domain, wait_for
+from conftest import REPO, DomainClaim, wait_for
 
 from cabrig_common import dds, names, procs
 from cabrig_common.names import DT_NS
@@ -61,6 +61,7 @@ class Run:
     out: str = ""
     acknowledged: list = field(default_factory=list)  # ns acknowledged at each kill
     log: Path | None = None  # rig.sh's output
+    claim: DomainClaim | None = None  # its ROS domain
     graph: set = field(default_factory=set)  # identities of the run's processes
     shm: set = field(default_factory=set)  # Fast DDS lock files they held
     error: str = ""
@@ -124,7 +125,8 @@ def start_runs(tmp: Path) -> tuple[dict, list]:
     runs, threads = {}, []
     for name, case in CASES.items():
         runs[name] = run = Run(case, tmp / name)
-        rig = start(run, next_domain())
+        run.claim = DomainClaim()
+        rig = start(run, run.claim.domain)
         threads.append(threading.Thread(target=drive, args=(run, rig), daemon=True))
         threads[-1].start()
     return runs, threads
@@ -135,6 +137,8 @@ def runs(tmp_path_factory):
     out, threads = start_runs(tmp_path_factory.mktemp("kill"))
     for t in threads:
         t.join(900)
+    for run in out.values():
+        run.claim.release()
     dds.clean_shm()  # the killed nodes' stale segments (rig.sh's own clean is at its start)
     return out
 

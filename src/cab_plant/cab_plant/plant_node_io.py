@@ -108,7 +108,7 @@ class PlantPublisher:
     def unmatched(self, node) -> list[str]:
         """Subscriptions the ROS graph shows that a publisher of the step has not matched yet:
         a step published now would not reach them (a writer sends to the readers it matched;
-        under load that can lag the graph, and the subscriber's own side, by seconds)."""
+        under load that can lag the graph and the subscriber's own side)."""
         pubs = [self._clock, self.state_pub, self._applied_pub, self._stops_pub,
                 *(pub for _, _, pub in self._imus)]
         out = []
