@@ -2,7 +2,8 @@
 
 Starts `scripts/rig.sh` (realtime by default, for `--minutes` of wall time from the first
 state, then stopped with SIGINT as Ctrl-C would: rig.sh exits 130 with the bag closed; or
-lockstep for `--sim-hours` of sim time, to its end: exit 0) with hot standby
+lockstep for `--sim-hours` of sim time, to its end: exit 0, or stopped after `--max-minutes`
+of wall time with the sim time reached reported) with hot standby
 (skyhook_active_c20 behind the mux, passive the fallback), and measures:
 
 - state interval: differences of the recorded `/cab/suspension/state` stamps (the plant's
@@ -29,6 +30,10 @@ beside every figure.
     source scripts/env.sh
     python bench/soak.py                                # realtime, 10 min
     python bench/soak.py --mode lockstep --sim-hours 1  # lockstep, 1 h of sim time
+    python bench/soak.py --mode lockstep --max-minutes 30  # as far as 30 min of wall time get
+
+Lockstep: the probe keeps up with a sample of the steps only (`command_latency.n`) when the
+machine is loaded; the state figures come from the bag, which holds every step.
 """
 
 import argparse
