@@ -13,7 +13,8 @@ summary lines, DIR/logs/, DIR/logs/events.log) and the bag:
 - every case: the bag holds a gap-free prefix of the run up to the kill, readable as rig.sh
   left it or after `comfort_eval repair` (which reports the acknowledged steps it could not
   recover); no process of the run outlives rig.sh; none of the Fast DDS shared-memory files
-  the run's processes held is left once stale ones are cleaned (`fastdds shm clean`).
+  the run's processes held is left once stale ones are cleaned (`fastdds shm clean`), but
+  ports that a live process of another test listens on too.
 """
 
 import os
@@ -150,7 +151,8 @@ def states(bag: Path) -> list[int]:
 def check_survivors(run: Run) -> None:
     assert not run.error, run.out[-3000:]
     assert run.graph and not [i for i in run.graph if procs.alive(i)], "orphans"
-    assert run.shm and not [f for f in run.shm if f.exists()], "shared memory left"
+    held = procs.shm_files_locked_by()  # by live processes: a port another test listens on
+    assert run.shm and not [f for f in run.shm if f.exists() and f not in held], "shm left"
 
 
 def check_prefix(stamps: list[int], at_ns: int) -> None:

@@ -74,9 +74,10 @@ def alive(ident: tuple[int, int]) -> bool:
     return identity(ident[0]) == ident
 
 
-def shm_files_locked_by(pid: int) -> set[Path]:
-    """The Fast DDS lock files in /dev/shm (`fastrtps_*_el`, `*_sl`) that `pid` holds
-    (/proc/locks): what a live participant keeps and a SIGKILL leaves behind."""
+def shm_files_locked_by(pid: int | None = None) -> set[Path]:
+    """The Fast DDS lock files in /dev/shm (`fastrtps_*_el`, `*_sl`) that `pid` holds, or any
+    live process if None (/proc/locks): what a live participant keeps and a SIGKILL leaves
+    behind. A port's files may be held by every participant that listens on it."""
     by_inode = {}
     for f in SHM.iterdir():
         try:
@@ -86,7 +87,7 @@ def shm_files_locked_by(pid: int) -> set[Path]:
     held = set()
     for line in Path("/proc/locks").read_text().splitlines():
         cols = line.split()
-        if len(cols) >= 6 and cols[1] == "FLOCK" and cols[4] == str(pid):
+        if len(cols) >= 6 and cols[1] == "FLOCK" and (pid is None or cols[4] == str(pid)):
             f = by_inode.get(int(cols[5].split(":")[2]))
             if f is not None and f.name.startswith("fastrtps_"):
                 held.add(f)
