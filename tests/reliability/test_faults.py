@@ -1,15 +1,16 @@
 """Fault injection on real node processes (issue 14): bad start-up values, single implausible
-messages, floods, a killed controller under rig.sh. Each failed on the code before the fix.
+messages, floods (SIGKILLs under rig.sh: test_kill.py). Each failed on the code before the fix.
 """
 
+import json
 import math
 import os
-import signal
 import subprocess
+import sys
 import time
 
 import pytest
-from conftest import BIN, REPO, NodeProcesses, wait_for
+from conftest import REPO, NodeProcesses, wait_for
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from rosutil import TestNode
@@ -21,6 +22,7 @@ from cabrig_common.names import DT_NS
 
 pytestmark = pytest.mark.graph
 NS = 1_000_000_000
+FORKSTART = REPO / "tests" / "forkstart.py"
 A = [100.0, 200.0, 300.0, 400.0]
 P = [10.0, 20.0, 30.0, 40.0]
 
@@ -47,27 +49,18 @@ BAD_START = [
 
 
 @pytest.fixture(scope="module")
-def start_results(tmp_path_factory):
-    """Run every BAD_START case, a few processes at a time; (exit code, output) by case."""
+def start_results():
+    """Run every BAD_START case at once, each a process of its own (tests/forkstart.py: the
+    imports paid once); (exit status, output) by case."""
     # a domain outside the ros_domain fixture's 1 ... 200 (module scope: one for all cases)
     domain = str(201 + os.getpid() % 31)
     env = {**os.environ, "ROS_DOMAIN_ID": domain, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    results, batch = {}, 5
-    for i in range(0, len(BAD_START), batch):
-        procs = {}
-        for case in BAD_START[i:i + batch]:
-            exe, key, value = case
-            procs[case] = subprocess.Popen([str(BIN / exe), "--ros-args", "-p", f"{key}:={value}"],
-                                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                           env=env, text=True, start_new_session=True)
-        for case, proc in procs.items():
-            try:
-                out, _ = proc.communicate(timeout=60)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                out, _ = proc.communicate()
-            results[case] = (proc.returncode, out)
-    return results
+    commands = [[exe, "--ros-args", "-p", f"{key}:={value}"] for exe, key, value in BAD_START]
+    done = subprocess.run([sys.executable, str(FORKSTART)], env=env, capture_output=True,
+                          text=True, timeout=600,
+                          input=json.dumps({"commands": commands, "timeout": 300}))
+    assert done.returncode == 0, done.stderr[-3000:]
+    return dict(zip(BAD_START, json.loads(done.stdout), strict=True))
 
 
 @pytest.mark.parametrize("case", BAD_START, ids=lambda c: f"{c[0]}-{c[1]}={c[2]}")
@@ -228,56 +221,6 @@ def test_plant_refuses_progress_of_unpublished_steps(nodes: NodeProcesses, ros_d
         assert proc.poll() is None
     finally:
         t.close()
-
-
-def children(pid):
-    """PIDs of the children of process `pid` (all its threads)."""
-    out = []
-    for task in os.listdir(f"/proc/{pid}/task"):
-        try:
-            with open(f"/proc/{pid}/task/{task}/children") as f:
-                out += [int(c) for c in f.read().split()]
-        except OSError:
-            pass
-    return out
-
-
-def cmdline(pid):
-    try:
-        with open(f"/proc/{pid}/cmdline", "rb") as f:
-            return f.read().replace(b"\0", b" ").decode(errors="replace")
-    except OSError:
-        return ""
-
-
-def test_rig_sh_hot_standby_survives_a_killed_controller(ros_domain, tmp_path):
-    """SIGKILL of the active controller: the mux falls back, rig.sh reports the event and
-    completes (before: rig.sh failed the run 0.2 s after the death)."""
-    bag = tmp_path / "bag"
-    rig = subprocess.Popen(
-        [str(REPO / "scripts" / "rig.sh"), "--scenario", "less", "--controller",
-         "skyhook_active_c20", "--controller", "passive", "--duration", "3", "--step-timeout",
-         "0.5", "--quiet", "--bag", str(bag)],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    try:
-        plant_log = tmp_path / "bag.logs" / "plant.log"
-        assert wait_for(lambda: plant_log.exists()
-                        and "inputs present" in plant_log.read_text(), 90)
-        victim = [c for c in children(rig.pid) if "skyhook_controller" in cmdline(c)]
-        assert len(victim) == 1, [cmdline(c) for c in children(rig.pid)]
-        os.kill(victim[0], signal.SIGKILL)
-        out, _ = rig.communicate(timeout=150)
-    finally:
-        if rig.poll() is None:
-            os.killpg(rig.pid, signal.SIGINT)
-            rig.wait(30)
-    assert rig.returncode == 0, out[-3000:]
-    assert "controller skyhook_active_c20 died" in out
-    events = (bag / "logs" / "events.log").read_text()
-    assert "skyhook_active_c20 died" in events and "s wall after the start" in events
-    mux_log = (bag / "logs" / "damper_mux.log").read_text()
-    assert "falling back to passive" in mux_log
-    assert math.isfinite(float(events.split(" at ")[1].split()[0]))
 
 
 def test_road_rig_ignores_a_clock_far_ahead(nodes: NodeProcesses, ros_domain):
