@@ -67,6 +67,19 @@ def _node_executables() -> frozenset[str]:
     return frozenset(names)
 
 
+_LOADING = []  # set while _node_executables imports the packages (an import may start a process)
+
+
+def _is_node_executable(exe: str) -> bool:
+    if _LOADING:
+        return False
+    _LOADING.append(exe)
+    try:
+        return exe in _node_executables()
+    finally:
+        _LOADING.clear()
+
+
 def _not_marked(what: str):
     pytest.fail(f"this test {what} but is not marked `graph` (use the `nodes`/`ros_domain` "
                 "fixture or @pytest.mark.graph; tests/conftest.py)", pytrace=False)
@@ -78,7 +91,7 @@ class _UnmarkedPopen(subprocess.Popen):
     def __init__(self, args, *rest, env=None, **kw):
         argv = [args] if isinstance(args, str | os.PathLike) else list(args)
         exe = Path(str(argv[0])).name if argv else ""
-        if exe in _node_executables() and not {"-h", "--help"} & {str(a) for a in argv[1:]}:
+        if _is_node_executable(exe) and not {"-h", "--help"} & {str(a) for a in argv[1:]}:
             _not_marked(f"starts the node executable {exe}")
         env = dict(os.environ if env is None else env, ROS_DOMAIN_ID=NO_GRAPH_DOMAIN)
         super().__init__(args, *rest, env=env, **kw)
