@@ -37,7 +37,7 @@ class ClockProbe(Progress):
         from cabrig_common import qos
 
         self.first = self.last = None
-        self._node.create_subscription(Clock, names.CLOCK, self._on_clock, qos.STREAM)
+        self.node.create_subscription(Clock, names.CLOCK, self._on_clock, qos.STREAM)
 
     def _on_clock(self, _msg) -> None:
         now = time.monotonic()

@@ -54,6 +54,7 @@ import numpy as np
 from tqdm import tqdm
 
 from cabrig_common import dds, names, procs
+from cabrig_common.background import BackgroundNode
 from cabrig_common.names import DT_NS
 
 REPO = Path(__file__).resolve().parents[1]
@@ -103,13 +104,10 @@ def parse_args(argv=None):
 
 
 # ---- the probe: a subscriber like the plant ----------------------------------------------------
-class Probe:
+class Probe(BackgroundNode):
     """Receipt times of states and forwarded commands (raw CDR, stamps read from the bytes)."""
 
     def __init__(self, realtime: bool):
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
         from sensor_msgs.msg import JointState
 
         from cabrig_common import qos
@@ -117,11 +115,6 @@ class Probe:
 
         self.realtime = realtime
         self._stamp = leading_stamp_ns
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node("soak_probe", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
         self.latency_ns = array("q")
         self.step_wall_ns = array("q")  # lockstep: wall time between consecutive states
         self.newest_ns = None  # newest state stamp
@@ -130,19 +123,11 @@ class Probe:
         self._last_state = None  # (stamp, receipt)
         self._state_sub = None
         self._qos, self._type = qos.STREAM, JointState
+        super().__init__("soak_probe")
         # lockstep: the state subscription comes with the first command (before it, the plant
         # counts its state subscribers to start: the probe must not stand in for a controller)
         self.node.create_subscription(JointState, names.DAMPER_COMMAND, self._on_command,
                                       qos.STREAM, raw=True)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self):
-        while self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # shut down while spinning
-                break
 
     def _on_state(self, raw):
         now, stamp = time.time_ns(), self._stamp(raw)
@@ -170,14 +155,6 @@ class Probe:
                 self.first_ns = stamp
         elif stamp in self._pending:
             self.latency_ns.append(now - self._pending.pop(stamp))
-
-    def close(self):
-        import rclpy
-
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
-        self._thread.join(2.0)
 
 
 # ---- processes and their memory ----------------------------------------------------------------

@@ -7,7 +7,6 @@
   <maintainer email="maintainers@cabrig.invalid">cabrig maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>rclpy</exec_depend>
   <exec_depend>cabrig_common</exec_depend>
   <exec_depend>cab_controller</exec_depend>
   <exec_depend>cab_plant</exec_depend>
