@@ -24,9 +24,11 @@ CASES = {
     "semi": Case("badly", "skyhook_semi_c5", seed=1, duration=DURATION),
     "modal": Case("less", "modal_active_h100_r50_p100", seed=1, duration=DURATION),
     "lqr": Case("badly", "lqr_q10", seed=3, duration=DURATION),
-    "switch": Case("less", "passive", seed=1, duration=3.0,
+    # 2 s of sim time between the switches: controller_select sends the second request only
+    # once the first is confirmed, and the mux holds one timed request (README, known limits)
+    "switch": Case("less", "passive", seed=1, duration=4.0,
                    controllers=("skyhook_active_c20", "lqr_q10"),
-                   switches=((1.0, "skyhook_active_c20"), (2.0, "lqr_q10"))),
+                   switches=((1.0, "skyhook_active_c20"), (3.0, "lqr_q10"))),
 }
 FIELDS = {"sensor_msgs/msg/JointState": ("position", "velocity", "effort"),
           "sensor_msgs/msg/Imu": ("orientation", "angular_velocity", "linear_acceleration")}
@@ -114,4 +116,4 @@ def test_engine_is_the_graph(key, ros_domain, tmp_path):
     if key == "switch":
         assert [s["controller"] for s in graph["segments"]] == [
             "passive", "skyhook_active_c20", "lqr_q10"]
-        assert [s["start_s"] for s in graph["segments"]] == pytest.approx([0.0, 1.0, 2.0])
+        assert [s["start_s"] for s in graph["segments"]] == pytest.approx([0.0, 1.0, 3.0])

@@ -80,6 +80,9 @@ def test_node_command_lines(tmp_path):
     lock = "-p mode:=lockstep -p use_sim_time:=true"
     assert all(lock in a for a in by.values())
     assert f"-p bag:={s.bag}" in by["recorder"]
+    assert ("-p wait_for_topics:=['/cab/suspension/state', '/road/posts', '/driver/steering', "
+            "'/cab/damper/command', '/cab/controllers/skyhook_semi_c5/command', "
+            "'/cab/controllers/passive/command']") in by["recorder"]
     assert ("-p controllers:=['skyhook_semi_c5', 'passive'] -p initial:=skyhook_semi_c5 "
             "-p fallback:=passive -p command_timeout:=2.5") in by["damper_mux"]
     assert by["skyhook_semi_c5"].startswith("skyhook_controller --ros-args")

@@ -3,7 +3,13 @@ arguments (docs/study.md has the table). Pure: no process is started here."""
 
 from dataclasses import dataclass
 
+from cabrig_common import names
+
 from .options import RunSpec
+
+# the recorder announces its progress (which lets the plant start) only once these publishers
+# exist and are matched, so that it records every message from step 0 (every controller's too)
+RECORDER_WAITS_FOR = (names.STATE, names.ROAD_POSTS, names.STEERING, names.DAMPER_COMMAND)
 
 
 @dataclass(frozen=True)
@@ -51,8 +57,9 @@ def commands(spec: RunSpec) -> list[NodeCommand]:
         plant += _p("step_timeout", f"{spec.step_timeout:g}")
         mux += _p("command_timeout", f"{spec.step_timeout / 2:g}")
     plant += _p("wait_for_recorder", str(not spec.realtime).lower())
-    out = [NodeCommand("recorder", "comfort_eval", "bag_recorder_node",
-                       (*common, *_p("bag", spec.bag))),
+    waits = (*RECORDER_WAITS_FOR, *map(names.controller_command_topic, spec.controllers))
+    recorder = (*_p("bag", spec.bag), *_p("wait_for_topics", _ros_list(waits)))
+    out = [NodeCommand("recorder", "comfort_eval", "bag_recorder_node", (*common, *recorder)),
            NodeCommand("damper_mux", "cab_controller", "damper_mux", (*common, *mux))]
     for name, exe in zip(spec.controllers, spec.executables, strict=True):
         out.append(NodeCommand(name, "cab_controller", exe,
