@@ -89,6 +89,7 @@ def test_clock_gate_window_and_repeats():
     sim.check(40 * DT_NS, 41 * DT_NS)
     with pytest.raises(Implausible, match="behind"):  # a state stamped 0 in mid-run
         sim.check(0, 100 * DT_NS)
+    assert sim.check(41 * DT_NS, 400 * DT_NS) is False  # a standby node lagging: catching up
     wall = ClockGate(0.1, sim=False)  # a stream of small stamps to a wall-clock node: fine
     assert wall.check(5 * DT_NS, 1_800_000_000 * NS) is False
     assert wall.check(0, 1_800_000_000 * NS) is True  # time went back: a new run

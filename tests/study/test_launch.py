@@ -82,7 +82,7 @@ def test_node_command_lines(tmp_path):
     assert f"-p bag:={s.bag}" in by["recorder"]
     assert ("-p wait_for_topics:=['/cab/suspension/state', '/road/posts', '/driver/steering', "
             "'/cab/damper/command', '/cab/controllers/skyhook_semi_c5/command', "
-            "'/cab/controllers/passive/command']") in by["recorder"]
+            "'/cab/controllers/passive/command', '/cab/controller/select']") in by["recorder"]
     assert ("-p controllers:=['skyhook_semi_c5', 'passive'] -p initial:=skyhook_semi_c5 "
             "-p fallback:=passive -p command_timeout:=2.5") in by["damper_mux"]
     assert by["skyhook_semi_c5"].startswith("skyhook_controller --ros-args")

@@ -198,10 +198,12 @@ class InputStats:
 class ClockGate:
     """A stream judged against the receiver's own clock (the controllers' states).
 
-    Refused: a stamp more than `window_s` ahead of the clock; one more than `window_s` (sim) or
-    `late_s` (realtime, default max(window_s, LATE_S)) behind it when the clock is sim time
-    (`sim`, lockstep: /clock is published just before the state) or when the stream has been on
-    this clock (realtime); a repeat of the last stamp. A stamp
+    Refused: a stamp more than `window_s` ahead of the clock; one more than `window_s` behind it
+    when the clock is sim time (`sim`, lockstep: /clock is published just before the state) and
+    it is not newer than the last stamp (newer ones are a lagging hot-standby node catching up:
+    nothing bounds its lag behind the plant), or more than `late_s` (realtime, default
+    max(window_s, LATE_S)) behind it when the stream has been on this clock; a repeat of the
+    last stamp. A stamp
     before the last one that passes is a new run (`check` returns True: reset the filters).
     """
 
@@ -217,7 +219,10 @@ class ClockGate:
         if stamp_ns - now_ns > window_ns:
             raise Implausible("future", f"stamp {(stamp_ns - now_ns) * 1e-9:.4g} s ahead of this "
                               f"node's clock (limit {self.window_s:g} s)")
-        if (self.sim or self._on_clock) and now_ns - stamp_ns > late_s * NS:
+        behind = now_ns - stamp_ns > late_s * NS
+        # lockstep: a state newer than the last answered is a lagging node catching up (nothing
+        # bounds a hot-standby controller's lag behind the plant); only going back is refused
+        if behind and (self._on_clock and not self.sim or self.sim and stamp_ns <= self.last):
             raise Implausible("stale", f"stamp {(now_ns - stamp_ns) * 1e-9:.4g} s behind this "
                               f"node's clock (limit {late_s:g} s)")
         if stamp_ns == self.last:

@@ -58,6 +58,8 @@ def commands(spec: RunSpec) -> list[NodeCommand]:
         mux += _p("command_timeout", f"{spec.step_timeout / 2:g}")
     plant += _p("wait_for_recorder", str(not spec.realtime).lower())
     waits = (*RECORDER_WAITS_FOR, *map(names.controller_command_topic, spec.controllers))
+    if spec.schedule:  # controller_select's publisher too: its first request precedes step 0
+        waits += (names.CONTROLLER_SELECT,)
     recorder = (*_p("bag", spec.bag), *_p("wait_for_topics", _ros_list(waits)))
     out = [NodeCommand("recorder", "comfort_eval", "bag_recorder_node", (*common, *recorder)),
            NodeCommand("damper_mux", "cab_controller", "damper_mux", (*common, *mux))]
