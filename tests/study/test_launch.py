@@ -47,10 +47,20 @@ def test_equals_form_flags_and_sorted_schedule(tmp_path):
     (["--timeout", "soon"], "--timeout must be a positive number of seconds"),
     (["--step-timeout", "-1"], "--step-timeout must be a positive number of seconds"),
     (["--timeout", "inf"], "--timeout must be a positive number of seconds"),
+    (["--step-timeout", "1e308"], "--step-timeout must be a positive number of seconds"),
 ])
 def test_malformed_command_lines(argv, message):
     with pytest.raises(RigArgError, match=message):
         split(argv)
+
+
+def test_finite_but_implausible_values_refused(tmp_path):
+    with pytest.raises(RigArgError) as e:
+        parse(["--scenario", "less", "--controller", "passive", "--duration", "1e300",
+               "--speed", "1e308", "--seed", "9" * 30, "--bag", str(tmp_path / "b")])
+    for m in ("--duration must be at most", "--speed must be at most 100",
+              "--seed must be an integer in 0 .."):
+        assert m in str(e.value), str(e.value)
 
 
 def test_help():
@@ -65,7 +75,7 @@ def test_every_problem_at_once(tmp_path):
                "--seed", "-3", "--speed", "nan", "--configuration", "moon",
                "--params-file", str(tmp_path / "none.yaml"), "--bag", str(tmp_path / "exists")])
     lines = str(e.value).splitlines()
-    for m in ("each --controller may be given once", "--seed must be a non-negative integer",
+    for m in ("each --controller may be given once", "--seed must be an integer in 0 ..",
               "--speed must be a positive number", "unknown vehicle configuration 'moon'",
               "does not exist", "already exists"):
         assert any(m in ln for ln in lines), (m, lines)

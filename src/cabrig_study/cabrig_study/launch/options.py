@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from cab_controller.presets import PRESETS
+from cabrig_common.plausibility import HORIZON_S
 
 PROG = "rig.sh"
 HARDWARE = ("active", "semi_active", "active_ideal", "semi_active_ideal", "passive",
@@ -133,13 +134,20 @@ def default_hardware(controllers) -> str:
     return "semi_active" if any(p.semi_active for p in presets) else "passive"
 
 
-def _positive(value, what) -> float:
+MAX_SPEED = 100.0      # m/s, the plant's and the road rig's limit
+MAX_SEED = 2**63 - 1
+
+
+def _positive(value, what, hi: float = HORIZON_S) -> float:
+    """A number in (0, hi] (the nodes' own limits: durations up to the plausibility horizon)."""
     try:
         v = float(value)
     except (TypeError, ValueError):
         v = math.nan
     if not math.isfinite(v) or v <= 0:
         raise RigArgError(f"{what} must be a positive number, got {value!r}")
+    if v > hi:
+        raise RigArgError(f"{what} must be at most {hi:g}, got {value!r}")
     return v
 
 
@@ -220,10 +228,10 @@ def check(o: dict, scenarios: dict) -> RunSpec:
     for t, _ in switches:
         if duration is not None and t >= duration:
             problems.append(f"--switch at {t:g} s is not before the end ({duration:g} s)")
-    speed = guard(_positive, o["--speed"], "--speed") if "--speed" in o else None
+    speed = guard(_positive, o["--speed"], "--speed", MAX_SPEED) if "--speed" in o else None
     seed = o.get("--seed")
-    if seed is not None and not seed.isdigit():
-        problems.append(f"--seed must be a non-negative integer, got {seed!r}")
+    if seed is not None and not (seed.isdigit() and int(seed) <= MAX_SEED):
+        problems.append(f"--seed must be an integer in 0 .. {MAX_SEED}, got {seed!r}")
     hw = {}
     for side in ("front", "rear"):
         h = o.get(f"--hardware-{side}") or o.get("--hardware")
