@@ -56,6 +56,7 @@ from tqdm import tqdm
 from cabrig_common import dds, names, procs
 from cabrig_common.background import BackgroundNode
 from cabrig_common.names import DT_NS
+from cabrig_common.plausibility import HORIZON_S
 
 REPO = Path(__file__).resolve().parents[1]
 RIG = REPO / "scripts" / "rig.sh"
@@ -304,7 +305,8 @@ def expected_status(a) -> tuple[int, ...]:
 
 def rig_command(a, bag: Path) -> list[str]:
     cmd = [str(RIG), "--scenario", a.scenario, "--bag", str(bag), "--quiet",
-           "--duration", f"{a.plant_duration:g}", "--timeout", f"{300 + 30 * a.duration:g}"]
+           "--duration", f"{a.plant_duration:g}",
+           "--timeout", f"{min(300 + 30 * a.duration, HORIZON_S):g}"]
     for c in a.controller:
         cmd += ["--controller", c]
     return cmd + (["--realtime"] if a.mode == "realtime" else [])
@@ -349,6 +351,8 @@ def run(a) -> dict:
     if rc not in expected_status(a):
         print(Path(log.name).read_text()[-3000:], file=sys.stderr)
     try:
+        if not Path(bag).exists():
+            raise SystemExit(f"soak: error: rig.sh exit {rc} left no bag ({log.name})")
         figures = summarise(a, rc, wall, bag_figures(bag), probe, sampler)
     finally:
         if tmp is not None:

@@ -47,7 +47,8 @@ def test_equals_form_flags_and_sorted_schedule(tmp_path):
     (["--timeout", "soon"], "--timeout must be a positive number of seconds"),
     (["--step-timeout", "-1"], "--step-timeout must be a positive number of seconds"),
     (["--timeout", "inf"], "--timeout must be a positive number of seconds"),
-    (["--step-timeout", "1e308"], "--step-timeout must be a positive number of seconds"),
+    (["--step-timeout", "1e308"], "--step-timeout must be at most 86400 s, got '1e308'"),
+    (["--timeout", "108300"], "--timeout must be at most 86400 s, got '108300'"),
 ])
 def test_malformed_command_lines(argv, message):
     with pytest.raises(RigArgError, match=message):

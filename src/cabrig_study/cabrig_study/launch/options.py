@@ -138,16 +138,16 @@ MAX_SPEED = 100.0      # m/s, the plant's and the road rig's limit
 MAX_SEED = 2**63 - 1
 
 
-def _positive(value, what, hi: float = HORIZON_S) -> float:
+def _positive(value, what, hi: float = HORIZON_S, unit: str = "") -> float:
     """A number in (0, hi] (the nodes' own limits: durations up to the plausibility horizon)."""
     try:
         v = float(value)
     except (TypeError, ValueError):
         v = math.nan
     if not math.isfinite(v) or v <= 0:
-        raise RigArgError(f"{what} must be a positive number, got {value!r}")
+        raise RigArgError(f"{what} must be a positive number{unit}, got {value!r}")
     if v > hi:
-        raise RigArgError(f"{what} must be at most {hi:g}, got {value!r}")
+        raise RigArgError(f"{what} must be at most {hi:g}{unit and ' s'}, got {value!r}")
     return v
 
 
@@ -172,11 +172,7 @@ def split(argv) -> dict:
             raise RigArgError(f"{opt} needs a value (see --help)")
         value = args.pop(0)
         if opt in ("--timeout", "--step-timeout"):
-            try:
-                _positive(value, opt)
-            except RigArgError:
-                raise RigArgError(f"{opt} must be a positive number of seconds, "
-                                  f"got '{value}'") from None
+            _positive(value, opt, unit=" of seconds")
         if opt in REPEATED:
             opts.setdefault(opt, []).append(value)
         else:
