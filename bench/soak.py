@@ -3,7 +3,8 @@
 Starts `scripts/rig.sh` (realtime by default, for `--minutes` of wall time from the first
 state, then stopped with SIGINT as Ctrl-C would: rig.sh exits 130 with the bag closed; or
 lockstep for `--sim-hours` of sim time, to its end: exit 0, or stopped after `--max-minutes`
-of wall time with the sim time reached reported) with hot standby
+of wall time with the sim time reached reported; Ctrl-C or SIGTERM stops it early the same
+way and still reports) with hot standby
 (skyhook_active_c20 behind the mux, passive the fallback), and measures:
 
 - state interval: differences of the recorded `/cab/suspension/state` stamps (the plant's
@@ -326,18 +327,24 @@ def run(a) -> dict:
     t0 = time.monotonic()
     first = None  # wall time of the first state
     try:
-        with tqdm(total=round(a.duration), unit="s", desc=f"soak {a.mode}") as bar:
-            while rig.poll() is None:
-                time.sleep(1.0)
-                if probe.first_ns is None:
-                    continue
-                first = first or time.monotonic()
-                done = min(round((probe.newest_ns - probe.first_ns) * 1e-9), bar.total)
-                bar.update(done - bar.n)
-                if (a.mode == "realtime" and done >= bar.total
-                        or time.monotonic() - first > a.max_minutes * 60):
-                    os.killpg(rig.pid, signal.SIGINT)  # rig.sh stops its nodes, closes the bag
-                    rig.wait(120)
+        try:
+            with tqdm(total=round(a.duration), unit="s", desc=f"soak {a.mode}") as bar:
+                while rig.poll() is None:
+                    time.sleep(1.0)
+                    if probe.first_ns is None:
+                        continue
+                    first = first or time.monotonic()
+                    done = min(round((probe.newest_ns - probe.first_ns) * 1e-9), bar.total)
+                    bar.update(done - bar.n)
+                    if (a.mode == "realtime" and done >= bar.total
+                            or time.monotonic() - first > a.max_minutes * 60):
+                        break
+        except KeyboardInterrupt:  # Ctrl-C or SIGTERM: stop early, report what was measured
+            print("soak: interrupted; stopping rig.sh, figures of the run so far follow",
+                  file=sys.stderr, flush=True)
+        if rig.poll() is None:
+            os.killpg(rig.pid, signal.SIGINT)  # rig.sh stops its nodes, closes the bag
+            rig.wait(120)
         rc = rig.returncode
     finally:
         if rig.poll() is None:  # interrupted: rig.sh stops its nodes on SIGINT
@@ -361,8 +368,16 @@ def run(a) -> dict:
     return figures
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv=None) -> int:
     a = parse_args(argv)
+    # SIGTERM, and SIGINT also when a shell started the soak in the background with it
+    # ignored: stop early and report (run() stops rig.sh)
+    signal.signal(signal.SIGTERM, _interrupt)
+    signal.signal(signal.SIGINT, _interrupt)
     figures = run(a)
     print_figures(figures)
     path = a.json or REPO / "bags" / "soak" / f"{a.mode}_{datetime.now(UTC):%Y%m%d_%H%M%S}.json"
