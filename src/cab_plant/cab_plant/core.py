@@ -68,6 +68,7 @@ class Core:
             Acc = np.hstack([a[NQ:NQ + NW], b[NQ:NQ + NW]]).T        # (NX + NU, NW)
             Y.append(np.vstack([S[:NX], np.zeros((NU_ROAD + 4, S.shape[1]))]) + Acc @ S[NX:])
         self._Y = _common(np.stack(Y))
+        self._Yread = None   # its columns readings() needs, made on first use
         self._stop = np.array([[p.cab[k] for k in ("stop_clearance", "k_stop",
                                                    "stop_progression", "c_stop")]
                                for p in params])
@@ -145,6 +146,29 @@ class Core:
            self._stop, G, out)
         return out
 
+    def readings(self, X: np.ndarray, road: np.ndarray, hw_state: np.ndarray,
+                 failsafe: np.ndarray) -> np.ndarray:
+        """(N, K, kernel.NREAD) what the plant publishes of the dampers, end stops and IMUs
+        (READING_COLUMNS, READING_IMU) for each variant's K instants: X (N, K, NX), road
+        (N, K, 9), hw_state (N, K, 4, 3), failsafe (N, K) bool, as run() gives them for one
+        variant. The same numbers as outputs() of these columns (the same sums, fewer of
+        them). The kernel releases the GIL (threads may compute other variants meanwhile)."""
+        n, k = X.shape[:2]
+        if X.shape != (self.n, k, NX) or road.shape != (n, k, NU_ROAD) or \
+                hw_state.shape != (n, k, 4, 3) or failsafe.shape != (n, k):
+            raise ValueError(f"readings of {self.n} variants: X {X.shape}, road {road.shape}, "
+                             f"hw_state {hw_state.shape}, failsafe {failsafe.shape} do not "
+                             f"match (N, K, {NX}), (N, K, {NU_ROAD}), (N, K, 4, 3), (N, K)")
+        if self._Yread is None:
+            self._Yread = np.ascontiguousarray(self._Y[:, :, kernel.READ_Y])
+        hw = self.hw
+        out = np.empty((n * k, kernel.NREAD))
+        rows = (np.ascontiguousarray(a).reshape(n * k, *a.shape[2:])
+                for a in (X, road, hw_state, failsafe))
+        kernel.readings(k, *rows, self._Srel, self._Yread, hw.kinds, hw.P, hw.TX, hw.TF, hw.TN,
+                        self._stop, G, out)
+        return out.reshape(n, k, kernel.NREAD)
+
 
 def _four(first: int) -> slice:
     return slice(first, first + 4)
@@ -155,6 +179,10 @@ COLUMNS = {"upper_z": _four(0), "upper_v": _four(4), "lower_z": _four(8), "lower
            "stroke": _four(kernel.OUT_STROKE), "rel_v": _four(kernel.OUT_REL_V),
            "damper_force": _four(kernel.OUT_DAMPER), "end_stop_force": _four(kernel.OUT_STOP)}
 IMU_COLUMNS = {name: kernel.OUT_IMU + 10 * i for i, name in enumerate(IMU_NAMES)}
+# readings()' columns: the corners', then per IMU specific force (3) and quaternion x y z w (4)
+READING_COLUMNS = {"stroke": _four(0), "rel_v": _four(4), "damper_force": _four(8),
+                   "end_stop_force": _four(12)}
+READING_IMU = {name: kernel.READ_IMU + 7 * i for i, name in enumerate(IMU_NAMES)}
 
 
 def channels(out: np.ndarray) -> dict:

@@ -272,6 +272,35 @@ def imu_readings(a, ang, g, out):
         imu_reading(a[r], ang[r], g, out[r])
 
 
+@njit(cache=True, inline="always")
+def _corners(r, i, X, U, S, FS, srel, kinds, P, TX, TF, TN, stop, w, sv, o, col):
+    """Row r (parameters of variant i): w = [x, road, force beyond the linear part] for the
+    sensor matrix, and stroke, rel_v, damper force, end-stop force (4 each) into o[col:]."""
+    w[:NX] = X[r]
+    w[NX:NX + NU_ROAD] = U[r]
+    _matvec(X[r], srel, sv)
+    for c in range(4):
+        s, v = sv[c], sv[4 + c]
+        d = applied(kinds[c], P, TX, TF, TN, i, S, r, c, FS[r], v)
+        f_stop = stop_force(s, v, stop[i])
+        w[NX + NU_ROAD + c] = d + f_stop + P[i, c, C_NOM] * v
+        o[col + c] = s
+        o[col + 4 + c] = v
+        o[col + 8 + c] = d
+        o[col + 12 + c] = f_stop
+
+
+@njit(cache=True, inline="always")
+def _imu(y, first, angles, k, g, a, ang, f):
+    """IMU k's reading (imu_reading into f) from y's IMU rows (core.IMU_ROWS, each over the
+    IMUs) from column `first`, its five angle rows from row `angles` on."""
+    for m in range(3):
+        a[m] = y[first + m * N_IMU + k]
+    for m in range(5):
+        ang[m] = y[first + (angles + m) * N_IMU + k]
+    imu_reading(a, ang, g, f)
+
+
 @njit(cache=True)
 def _outputs_block(b, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
     """Rows b * BLOCK ... of outputs()."""
@@ -284,30 +313,15 @@ def _outputs_block(b, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
     for r in range(b * BLOCK, min(X.shape[0], (b + 1) * BLOCK)):
         o = out[r]
         i = r if P.shape[0] > 1 else 0
-        srel = Srel[r if Srel.shape[0] > 1 else 0]
-        Yr = Y[r if Y.shape[0] > 1 else 0]
-        w[:NX] = X[r]
-        w[NX:NX + NU_ROAD] = U[r]
-        _matvec(X[r], srel, sv)
-        for c in range(4):
-            s, v = sv[c], sv[4 + c]
-            d = applied(kinds[c], P, TX, TF, TN, i, S, r, c, FS[r], v)
-            f_stop = stop_force(s, v, stop[i])
-            w[NX + NU_ROAD + c] = d + f_stop + P[i, c, C_NOM] * v
-            o[OUT_STROKE + c] = s
-            o[OUT_REL_V + c] = v
-            o[OUT_DAMPER + c] = d
-            o[OUT_STOP + c] = f_stop
-        _matvec(w, Yr, y)
+        _corners(r, i, X, U, S, FS, Srel[r if Srel.shape[0] > 1 else 0], kinds, P, TX, TF,
+                 TN, stop, w, sv, o, OUT_STROKE)
+        _matvec(w, Y[r if Y.shape[0] > 1 else 0], y)
         o[:N_MOUNT] = y[:N_MOUNT]
-        for k in range(N_IMU):   # y's IMU rows: core.IMU_ROWS, each over the IMUs
+        for k in range(N_IMU):
             col = OUT_IMU + 10 * k
             for m in range(3):
-                a[m] = y[N_MOUNT + m * N_IMU + k]
                 o[col + 3 + m] = y[N_MOUNT + (3 + m) * N_IMU + k]
-            for m in range(5):
-                ang[m] = y[N_MOUNT + (6 + m) * N_IMU + k]
-            imu_reading(a, ang, g, f)
+            _imu(y, N_MOUNT, 6, k, g, a, ang, f)
             o[col:col + 3] = f[:3]
             o[col + 6:col + 10] = f[3:]
 
@@ -326,3 +340,43 @@ def outputs_parallel(X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
     """outputs() with the blocks of rows shared among the cores."""
     for b in prange((X.shape[0] + BLOCK - 1) // BLOCK):
         _outputs_block(b, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out)
+
+
+# readings(): stroke, rel_v, damper force, end-stop force (4 each), then per IMU specific force
+# (3) and quaternion x y z w (4): what the plant publishes on /cab/damper/applied, /cab/end_stops
+# and the IMUs' linear_acceleration and orientation; from Y's columns READ_Y alone
+READ_IMU = 16
+NREAD = READ_IMU + 7 * N_IMU
+READ_Y = np.array([N_MOUNT + m * N_IMU + k for m in (0, 1, 2, 6, 7, 8, 9, 10)
+                   for k in range(N_IMU)])
+
+
+@njit(cache=True)
+def _readings_block(b, per, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
+    """Rows b * BLOCK ... of readings()."""
+    w = np.empty(NX + NU_ROAD + NU_F)
+    a = np.empty(3)
+    ang = np.empty(5)
+    y = np.empty(Y.shape[2])
+    f = np.empty(7)
+    sv = np.empty(8)
+    for r in range(b * BLOCK, min(X.shape[0], (b + 1) * BLOCK)):
+        o = out[r]
+        v = r // per
+        i = v if P.shape[0] > 1 else 0
+        _corners(r, i, X, U, S, FS, Srel[v if Srel.shape[0] > 1 else 0], kinds, P, TX, TF,
+                 TN, stop, w, sv, o, 0)
+        _matvec(w, Y[v if Y.shape[0] > 1 else 0], y)
+        for k in range(N_IMU):
+            _imu(y, 0, 3, k, g, a, ang, f)
+            o[READ_IMU + 7 * k:READ_IMU + 7 * k + 7] = f
+
+
+@njit(cache=True, nogil=True)
+def readings(per, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
+    """The published readings (layout: NREAD) of each row, rows v * per ... (v + 1) * per - 1
+    being instants of variant v (its parameter rows, when there are more than one): X (R, NX),
+    U (R, 9), S (R, 4, 3), FS (R,) as for outputs(); Y the sensor matrices' READ_Y columns;
+    -> out (R, NREAD). Without the GIL: threads may compute other variants meanwhile."""
+    for b in range((X.shape[0] + BLOCK - 1) // BLOCK):
+        _readings_block(b, per, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out)

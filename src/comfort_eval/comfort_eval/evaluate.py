@@ -18,6 +18,7 @@ their layout. A metric whose topic is not in the bag is None; the rest is still 
 
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -151,8 +152,8 @@ class _Accumulator:
         n, i0 = len(stamps), self.count
         self._grow(i0 + n)
         for name, v in cols.items():
-            bad = ~np.isfinite(v)
-            if bad.any():
+            if not np.isfinite(v).all():
+                bad = ~np.isfinite(v)
                 i = int(np.flatnonzero(bad.reshape(len(v), -1).any(axis=1))[0])
                 raise EvalError(
                     f"{where}: {self.topic}: NaN/inf {name} in message {i0 + i} "
@@ -413,13 +414,14 @@ def evaluate_run(run: RunData, baseline_av: float | None = None) -> dict:
     floor = _floor_weighted(run)
     t = run.imu.t
     start, end = float(t[0]), float(t[-1])
+    whole = _metrics(run, w, running, floor, start, end, True, baseline_av)
     record = {
         "bag": run.bag,
         "duration_s": end - start,
         "imu_topic": run.imu_topic,
         "sample_rate_hz": run.fs,
         "controller": None,
-        **_metrics(run, w, running, floor, start, end, True, baseline_av),
+        **whole,
         "segments": [],
     }
     if run.switches:
@@ -430,7 +432,10 @@ def evaluate_run(run: RunData, baseline_av: float | None = None) -> dict:
             b = bounds[i + 1]
             if b <= a:
                 continue
-            seg = _metrics(run, w, running, floor, a, b, i == len(run.switches) - 1, baseline_av)
+            last = i == len(run.switches) - 1
+            # a segment over the whole run (one controller throughout) has the run's numbers
+            seg = (copy.deepcopy(whole) if (a, b, last) == (start, end, True) else
+                   _metrics(run, w, running, floor, a, b, last, baseline_av))
             record["segments"].append({"controller": name, "start_s": a - start,
                                        "end_s": b - start, "duration_s": b - a, **seg})
     return record

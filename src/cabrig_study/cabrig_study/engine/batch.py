@@ -1,6 +1,7 @@
 """Many cases at once: one cab_plant.core.Core of N variants stepped in closed loop with the
 laws compiled (engine.kernel), the same lockstep order as `loop.run_case` (sensor frame k, the
-law's command for it, the step to k + 1 with it); the sensor outputs of every instant after.
+law's command for it, the step to k + 1 with it); what the plant publishes of the dampers,
+end stops and IMUs at every instant after (cab_plant.core.Core.readings, all variants at once).
 
 For cases with one controller, no switches, no sensor noise or latency (the mux then forwards
 the law's command unchanged, and the sensor frame is the model's output): grouped by what a
@@ -9,11 +10,13 @@ family. Within a group the seeds, scenarios, road options and gains vary. The nu
 of `run_case` up to the last bits of a sum's order (a 4x4 @ 4 product).
 """
 
+import threading
+
 import numpy as np
 
 from cab_controller.laws import make_law
 from cab_controller.presets import PRESETS
-from cab_plant.core import COLUMNS, IMU_COLUMNS, Core
+from cab_plant.core import READING_COLUMNS, READING_IMU, Core
 from cab_plant.linear import NX
 from cab_plant.params import IMUS, truck_params
 from cabrig_common import names as N
@@ -22,7 +25,7 @@ from .case import Case
 from .kernel import closed_loop, pack
 from .loop import road_samples
 
-_IMU = [(IMUS[key][0], b) for key, b in IMU_COLUMNS.items()]
+_IMU = [(IMUS[key][0], b) for key, b in READING_IMU.items()]
 
 
 # the families engine.kernel.pack has in array form (the thesis's laws, without layers); the
@@ -42,46 +45,56 @@ def group_key(case: Case) -> tuple:
             tuple(sorted(case.vehicle.items())), p.family, p.semi_active)
 
 
-def run_batch(cases: list[Case]) -> list[dict]:
+class Roads:
+    """The road rig's samples of each road realisation, built once however many variants (and
+    threads) drive it: key (scenario, seed, speed, options, vehicle, steps)."""
+
+    def __init__(self):
+        self._built: dict = {}
+        self._lock = threading.Lock()
+
+    def samples(self, case: Case, vehicle: dict) -> tuple:
+        key = (case.scenario, case.seed, case.speed, tuple(sorted(case.road.items())),
+               tuple(sorted(case.vehicle.items())), case.steps)
+        with self._lock:
+            if key not in self._built:
+                self._built[key] = road_samples(case.road_scenario(vehicle), case.steps)
+            return self._built[key]
+
+
+def run_batch(cases: list[Case], roads: Roads | None = None) -> list[dict]:
     """The decoded topics comfort_eval evaluates (evaluate.run_from_arrays) of each case of
-    one group (group_key)."""
+    one group (group_key). The compiled parts release the GIL: threads may run other groups."""
+    roads = Roads() if roads is None else roads
     vehicle = cases[0].vehicle_dict()
     front, rear = cases[0].hardware_pair
     n_var, steps = len(cases), cases[0].steps
     params = truck_params(vehicle, cases[0].vehicle_configuration)
     core = Core([params] * n_var, front, rear, cases[0].plant_speed, shared=True)
     laws = pack([make_law(c.preset, vehicle, **c.gains) for c in cases])
-    roads = np.empty((steps + 1, n_var, 9))
-    built: dict = {}   # a road realisation is built once, however many variants drive it
+    u = np.empty((steps + 1, n_var, 9))
     for i, c in enumerate(cases):
-        key = (c.scenario, c.seed, c.speed, tuple(sorted(c.road.items())))
-        if key not in built:
-            built[key] = road_samples(c.road_scenario(vehicle), steps)
-        z, zdot, steer = built[key]
-        roads[:, i, :4], roads[:, i, 4:8], roads[:, i, 8] = z, zdot, steer
+        z, zdot, steer = roads.samples(c, vehicle)
+        u[:, i, :4], u[:, i, 4:8], u[:, i, 8] = z, zdot, steer
     X = np.empty((n_var, steps + 1, NX))
     SS = np.empty((n_var, steps + 1, 4, 3))
-    closed_loop(*core.kernel_arrays(), roads, core.mount_velocity_matrix(), *laws,
+    closed_loop(*core.kernel_arrays(), u, core.mount_velocity_matrix(), *laws,
                 core.substeps, core.stop_substeps, core.dt, X, SS)
-    # the outputs of one variant's instants need parameter rows of one variant
-    one = core if n_var == 1 else Core([params], front, rear, cases[0].plant_speed)
-    road_at = roads.copy()
-    road_at[0] = 0.0   # the outputs at t = 0 see the road of no step yet (Core.reset)
-    fs = np.zeros(steps + 1, bool)
-    keep = [COLUMNS[k] for k in ("stroke", "rel_v", "damper_force", "end_stop_force")]
-    cols = np.r_[tuple(keep) + tuple(np.r_[b:b + 3, b + 6:b + 10] for _, b in _IMU)]
+    road_at = u.transpose(1, 0, 2).copy()
+    road_at[:, 0] = 0.0   # the readings at t = 0 see the road of no step yet (Core.reset)
+    r = core.readings(X, road_at, SS, np.zeros((n_var, steps + 1), bool))
+    del X, SS, road_at
     stamps = np.arange(steps + 1, dtype=np.int64) * N.DT_NS
+    c = READING_COLUMNS
     result = []
     for i in range(n_var):
-        snapshot = (X[i], np.ascontiguousarray(road_at[:, i]), SS[i], fs)
-        r = one.outputs(snapshot, parallel=False)[:, cols]
-        d = {N.DAMPER_APPLIED: {"stamp_ns": stamps, "position": r[:, 0:4],
-                                "velocity": r[:, 4:8], "effort": r[:, 8:12]},
-             N.END_STOPS: {"stamp_ns": stamps, "effort": r[:, 12:16]},
-             N.STEERING: {"stamp_ns": stamps, "position": roads[:, i, 8:9]}}
-        for j, (topic, _) in enumerate(_IMU):
-            b = 16 + 7 * j
-            d[topic] = {"stamp_ns": stamps, "linear_acceleration": r[:, b:b + 3],
-                        "orientation": r[:, b + 3:b + 7]}
+        d = {N.DAMPER_APPLIED: {"stamp_ns": stamps, "position": r[i, :, c["stroke"]],
+                                "velocity": r[i, :, c["rel_v"]],
+                                "effort": r[i, :, c["damper_force"]]},
+             N.END_STOPS: {"stamp_ns": stamps, "effort": r[i, :, c["end_stop_force"]]},
+             N.STEERING: {"stamp_ns": stamps, "position": u[:, i, 8:9]}}
+        for topic, b in _IMU:
+            d[topic] = {"stamp_ns": stamps, "linear_acceleration": r[i, :, b:b + 3],
+                        "orientation": r[i, :, b + 3:b + 7]}
         result.append(d)
     return result

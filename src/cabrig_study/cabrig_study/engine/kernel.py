@@ -2,7 +2,7 @@
 variant's state (the plant's own _matvec on the sensor matrix's mount columns, so the same
 numbers as its published state), the law's command (cab_controller.laws in array form, `pack`)
 and cab_plant.kernel.step. Records the state and hardware state of every instant; the sensor
-outputs are computed afterwards for all instants at once (cab_plant.core.Core.outputs).
+readings are computed afterwards for all instants at once (cab_plant.core.Core.readings).
 """
 
 import math
@@ -84,12 +84,13 @@ def _command(kind, i, u, lo, gv, gp, ia, ib, ic, idd, v0, semi, curves, xi, y, o
         out[c] = f
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def closed_loop(z, TT, Srel, kinds, P, S, TX, TF, TN, stop, roads, Ym, kind, gv, gp, ia, ib,
                 ic, idd, v0, semi, curves, substeps, stop_substeps, dt, X, SS):
     """Steps 0 ... K of N variants (roads (K + 1, N, 9); the model's arrays as
     Core.kernel_arrays gives them, Ym its mount_velocity_matrix); X (N, K + 1, NX) and SS
-    (N, K + 1, 4, 3) get the state and hardware state of every instant."""
+    (N, K + 1, 4, 3) get the state and hardware state of every instant. Without the GIL
+    (threads may run other groups meanwhile)."""
     n = z.shape[0]
     steps = roads.shape[0] - 1
     v = np.empty(8)

@@ -3,18 +3,18 @@
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
 
 from comfort_eval.evaluate import evaluate_run, run_from_arrays
 
-from .batch import batchable, group_key, run_batch
+from .batch import Roads, batchable, group_key, run_batch
 from .case import Case, check_cases
 from .loop import run_case
 from .topics import evaluate_recording
 
-BATCH = 128  # variants a process steps at once (memory: about 3 MB per variant and 20 s)
+BATCH = 16  # variants a thread steps at once (memory: about 6 MB per variant and 20 s)
 
 
 def _one(args) -> dict:
@@ -28,22 +28,14 @@ def _one(args) -> dict:
     return evaluate_recording(rec, bag, baseline_av)
 
 
-def _single(args) -> list[dict]:
-    return [_one(args)]
-
-
-def _batch(args) -> list[dict]:
-    cases, baselines, threads = args
-    if threads:
-        import numba
-        numba.set_num_threads(threads)
+def _batch(cases: list[Case], baselines: list, roads: Roads) -> list[dict]:
     return [evaluate_run(run_from_arrays(c.label, d, [(0, c.preset)]), b)
-            for c, d, b in zip(cases, run_batch(cases), baselines, strict=True)]
+            for c, d, b in zip(cases, run_batch(cases, roads), baselines, strict=True)]
 
 
-def _plan(cases: list[Case], baselines: list, bag_dir, workers: int) -> list[tuple]:
-    """Jobs: (indices, function, argument): batched groups (without bags) split into at least
-    `workers` parts, the rest one case per job."""
+def _plan(cases: list[Case], bag_dir, workers: int) -> tuple[list, list]:
+    """(parts, single): the batched groups (without bags) in parts of at most BATCH cases,
+    each group in at least `workers` parts; the indices of the rest (one case per job)."""
     groups: dict = {}
     single = []
     for i, c in enumerate(cases):
@@ -51,15 +43,11 @@ def _plan(cases: list[Case], baselines: list, bag_dir, workers: int) -> list[tup
             groups.setdefault(group_key(c), []).append(i)
         else:
             single.append(i)
-    jobs = []
-    threads = 1 if workers > 1 else 0
+    parts = []
     for idx in groups.values():
-        parts = max(-(-len(idx) // BATCH), min(workers, len(idx)))
-        for part in (idx[j::parts] for j in range(parts)):
-            jobs.append((part, _batch, ([cases[i] for i in part], [baselines[i] for i in part],
-                                        threads)))
-    jobs += [([i], _single, (cases[i], bag_dir, baselines[i])) for i in single]
-    return jobs
+        n = max(-(-len(idx) // BATCH), min(workers, len(idx)))
+        parts += [idx[j::n] for j in range(n)]
+    return parts, single
 
 
 def simulate(cases, *, workers: int | None = None, progress: bool = True, bag_dir=None,
@@ -87,7 +75,7 @@ def simulate(cases, *, workers: int | None = None, progress: bool = True, bag_di
         workers = min(len(cases), os.cpu_count() or 1)
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers = {workers!r} must be an integer >= 1")
-    jobs = _plan(cases, baseline_av, bag_dir, workers)
+    parts, single = _plan(cases, bag_dir, workers)
     t0 = time.monotonic()
     results: list = [None] * len(cases)
     finished = 0
@@ -102,17 +90,21 @@ def simulate(cases, *, workers: int | None = None, progress: bool = True, bag_di
             print(f"engine: {finished}/{len(cases)} {last.label}: av {records[-1]['av']:.4f} "
                   f"m/s^2 ({time.monotonic() - t0:.1f} s wall)", file=sys.stderr, flush=True)
 
+    jobs = [([i], (cases[i], bag_dir, baseline_av[i])) for i in single]
     if workers == 1 or len(jobs) == 1:
-        for idx, fn, arg in jobs:
-            done(idx, fn(arg))
-    else:
-        # spawn: the compiled kernels' OpenMP threads (outputs_parallel) forbid fork
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-            futures = [(idx, pool.submit(_call, fn, arg)) for idx, fn, arg in jobs]
-            for idx, fut in futures:
-                done(idx, fut.result())
+        for idx, arg in jobs:
+            done(idx, [_one(arg)])
+    elif jobs:
+        # spawn: the model's parallel kernels (OpenMP threads) forbid fork
+        with ProcessPoolExecutor(max_workers=min(workers, len(jobs)),
+                                 mp_context=get_context("spawn")) as pool:
+            for (idx, _), rec in zip(jobs, pool.map(_one, [a for _, a in jobs]), strict=True):
+                done(idx, [rec])
+    # the batches in threads of this process: the compiled loop and readings release the GIL
+    roads = Roads()
+    jobs = [(idx, [cases[i] for i in idx], [baseline_av[i] for i in idx]) for idx in parts]
+    with ThreadPoolExecutor(max_workers=max(1, min(workers, len(jobs)))) as pool:
+        futures = [(idx, pool.submit(_batch, cs, bs, roads)) for idx, cs, bs in jobs]
+        for idx, fut in futures:
+            done(idx, fut.result())
     return results
-
-
-def _call(fn, arg):
-    return fn(arg)

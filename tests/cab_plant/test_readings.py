@@ -1,0 +1,65 @@
+"""Core.readings (the published damper, end-stop and IMU values of many variants' instants at
+once) against Core.outputs of each variant at each instant, the model's own sensor outputs."""
+
+import numpy as np
+import pytest
+from test_model import _rough_road
+
+from cab_plant.core import COLUMNS, IMU_COLUMNS, READING_COLUMNS, READING_IMU, Core
+from cab_plant.linear import NX
+from cab_plant.params import truck_params
+from cabrig_common.vehicle import load_vehicle
+
+
+def _trajectory(core: Core, steps: int, seed: int):
+    """Step `core` on a rough road (8x: into the end stops) with random commands and a
+    fail-safe stretch; the snapshot of every instant (N, K, ...) and outputs() at each."""
+    z, zd = _rough_road(steps, seed=seed)
+    z, zd = 8 * z, 8 * zd
+    rng = np.random.default_rng(seed)
+    n = core.n
+    X, road = np.empty((n, steps + 1, NX)), np.empty((n, steps + 1, 9))
+    S, fs = np.empty((n, steps + 1, 4, 3)), np.zeros((n, steps + 1), bool)
+    outs = []
+    for k in range(steps + 1):
+        X[:, k], road[:, k], S[:, k] = core.x, core.road, core.hw.S
+        fs[:, k] = core.hw.failsafe
+        outs.append(core.outputs(parallel=False))
+        if k < steps:
+            r0 = np.tile(np.r_[z[k], zd[k], 0.1], (n, 1))
+            r1 = np.tile(np.r_[z[k + 1], zd[k + 1], 0.1], (n, 1))
+            core.step(rng.normal(0, 1500, (n, 4)), r0, r1, failsafe=100 <= k < 130)
+    return (X, road, S, fs), np.stack(outs, axis=1)
+
+
+@pytest.mark.parametrize("front, rear, shared", [("semi_active", "active", False),
+                                                 ("passive", "semi_active_ideal", True),
+                                                 ("active_ideal", "passive_linear", False)])
+def test_readings_are_the_outputs_to_the_bit(front, rear, shared):
+    vehicle = load_vehicle()
+    if shared:
+        params = [truck_params(vehicle, "rig")] * 3
+    else:
+        params = [truck_params(dict(vehicle, **{"cab.c_f": c, "cab.k_f": k}), "driving")
+                  for c, k in ((2e3, 2e4), (3e3, 2.5e4), (6e3, 3e4))]
+    core = Core(params, front, rear, 20.0, shared=shared)
+    snapshot, want = _trajectory(core, 250, seed=4)
+    assert core.contact_substeps > 0   # the end stops are in the comparison
+    got = core.readings(*snapshot)
+    assert got.shape[:2] == (3, 251)
+    for key, cols in READING_COLUMNS.items():
+        np.testing.assert_array_equal(got[..., cols], want[..., COLUMNS[key]], err_msg=key)
+    for name, b in READING_IMU.items():
+        o = IMU_COLUMNS[name]
+        np.testing.assert_array_equal(got[..., b:b + 3], want[..., o:o + 3], err_msg=name)
+        np.testing.assert_array_equal(got[..., b + 3:b + 7], want[..., o + 6:o + 10],
+                                      err_msg=name)
+
+
+def test_readings_refuse_mismatched_arrays():
+    core = Core([truck_params(load_vehicle(), "rig")] * 2, "passive", "passive", 20.0)
+    X, road = np.zeros((2, 5, NX)), np.zeros((2, 5, 9))
+    with pytest.raises(ValueError, match="do not match"):
+        core.readings(X, road, np.zeros((2, 4, 4, 3)), np.zeros((2, 5), bool))
+    with pytest.raises(ValueError, match="readings of 2 variants"):
+        core.readings(X[:1], road[:1], np.zeros((1, 5, 4, 3)), np.zeros((1, 5), bool))
