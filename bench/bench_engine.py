@@ -33,15 +33,19 @@ def main() -> None:
     c_sky = np.geomspace(500.0, 20e3, a.variants)
     cases = [Case("less", "skyhook_semi_c5", seed=i % 8, duration=a.duration,
                   gains={"c_sky": float(c)}, name=f"v{i}") for i, c in enumerate(c_sky)]
-    t0 = time.monotonic()
+    load0 = os.getloadavg()[0]
+    t0, c0 = time.monotonic(), time.process_time()
     runs = simulate(cases, progress=False, workers=a.workers)
-    wall = time.monotonic() - t0
+    wall, cpu = time.monotonic() - t0, time.process_time() - c0
     sim = a.variants * a.duration
     best = min(range(len(runs)), key=lambda i: runs[i]["av"])
     print(f"batch of {a.variants} skyhook_semi variants ({a.duration:g} s each, evaluated, "
-          f"{a.workers} workers): {wall:.1f} s wall, {sim / wall:.0f}x real time in total; "
-          f"lowest av {runs[best]['av']:.4f} m/s^2 at c_sky {c_sky[best]:.0f} N s/m")
-    print(f"load average during the run: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+          f"{a.workers} workers): {wall:.2f} s wall, {sim / wall:.0f}x real time in total; "
+          f"CPU {cpu:.2f} s ({1e3 * cpu / a.variants:.1f} ms a variant, {sim / cpu:.0f}x real "
+          f"time per CPU second); lowest av {runs[best]['av']:.4f} m/s^2 at c_sky "
+          f"{c_sky[best]:.0f} N s/m")
+    print(f"load average (1 min) before the batch {load0:.1f}, after {os.getloadavg()[0]:.1f} "
+          f"on {os.cpu_count()} cores")
 
 
 if __name__ == "__main__":

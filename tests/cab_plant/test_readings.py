@@ -56,10 +56,15 @@ def test_readings_are_the_outputs_to_the_bit(front, rear, shared):
                                       err_msg=name)
 
 
-def test_readings_refuse_mismatched_arrays():
-    core = Core([truck_params(load_vehicle(), "rig")] * 2, "passive", "passive", 20.0)
-    X, road = np.zeros((2, 5, NX)), np.zeros((2, 5, 9))
+def test_readings_of_some_variants_and_bad_input():
+    vehicle = load_vehicle()
+    params = [truck_params(dict(vehicle, **{"cab.c_f": c}), "rig") for c in (2e3, 4e3, 7e3)]
+    core = Core(params, "semi_active", "semi_active", 20.0)
+    (X, road, S, fs), _ = _trajectory(core, 60, seed=2)
+    whole = core.readings(X, road, S, fs)
+    part = core.readings(X[1:], road[1:], S[1:], fs[1:], first=1)
+    np.testing.assert_array_equal(part, whole[1:])
     with pytest.raises(ValueError, match="do not match"):
-        core.readings(X, road, np.zeros((2, 4, 4, 3)), np.zeros((2, 5), bool))
-    with pytest.raises(ValueError, match="readings of 2 variants"):
-        core.readings(X[:1], road[:1], np.zeros((1, 5, 4, 3)), np.zeros((1, 5), bool))
+        core.readings(X, road, S[:, :4], fs)
+    with pytest.raises(ValueError, match="the core has 3"):
+        core.readings(X[1:], road[1:], S[1:], fs[1:], first=2)

@@ -54,9 +54,9 @@ class Core:
             [discretise(a, b, DT / n).T for n in (self.substeps, self.stop_substeps)]
             for a, b in AB]))
         # [stroke, rel_v] = x @ Srel
-        Srel = np.zeros((self.n, NX, 8))
-        for i, p in enumerate(params):
-            Jrel = mount_deflections(Kinematics(p))[2]        # (4, NW) vertical
+        Srel = np.zeros((len(variants), NX, 8))
+        for i, v in enumerate(variants):
+            Jrel = mount_deflections(Kinematics(params[v]))[2]        # (4, NW) vertical
             Srel[i, :NQ, :4] = Jrel[:, :NQ].T
             Srel[i, NQ:NQ + NW, 4:8] = Jrel.T
         self._Srel = _common(Srel)
@@ -68,7 +68,7 @@ class Core:
             Acc = np.hstack([a[NQ:NQ + NW], b[NQ:NQ + NW]]).T        # (NX + NU, NW)
             Y.append(np.vstack([S[:NX], np.zeros((NU_ROAD + 4, S.shape[1]))]) + Acc @ S[NX:])
         self._Y = _common(np.stack(Y))
-        self._Yread = None   # its columns readings() needs, made on first use
+        self._read = None   # readings()' Srel (by non-zeros) and columns of Y, on first use
         self._stop = np.array([[p.cab[k] for k in ("stop_clearance", "k_stop",
                                                    "stop_progression", "c_stop")]
                                for p in params])
@@ -147,26 +147,35 @@ class Core:
         return out
 
     def readings(self, X: np.ndarray, road: np.ndarray, hw_state: np.ndarray,
-                 failsafe: np.ndarray) -> np.ndarray:
+                 failsafe: np.ndarray, first: int = 0) -> np.ndarray:
         """(N, K, kernel.NREAD) what the plant publishes of the dampers, end stops and IMUs
-        (READING_COLUMNS, READING_IMU) for each variant's K instants: X (N, K, NX), road
-        (N, K, 9), hw_state (N, K, 4, 3), failsafe (N, K) bool, as run() gives them for one
-        variant. The same numbers as outputs() of these columns (the same sums, fewer of
-        them). The kernel releases the GIL (threads may compute other variants meanwhile)."""
+        (READING_COLUMNS, READING_IMU) at K instants of each of the variants first ...
+        first + N - 1: X (N, K, NX), road (N, K, 9), hw_state (N, K, 4, 3), failsafe (N, K)
+        bool, as run() gives them for one variant. The same numbers as outputs() of these
+        columns (the same sums, fewer of them). The kernel releases the GIL (threads may
+        compute other variants meanwhile)."""
         n, k = X.shape[:2]
-        if X.shape != (self.n, k, NX) or road.shape != (n, k, NU_ROAD) or \
+        if X.shape != (n, k, NX) or road.shape != (n, k, NU_ROAD) or \
                 hw_state.shape != (n, k, 4, 3) or failsafe.shape != (n, k):
-            raise ValueError(f"readings of {self.n} variants: X {X.shape}, road {road.shape}, "
-                             f"hw_state {hw_state.shape}, failsafe {failsafe.shape} do not "
-                             f"match (N, K, {NX}), (N, K, {NU_ROAD}), (N, K, 4, 3), (N, K)")
-        if self._Yread is None:
-            self._Yread = np.ascontiguousarray(self._Y[:, :, kernel.READ_Y])
+            raise ValueError(f"readings: X {X.shape}, road {road.shape}, hw_state "
+                             f"{hw_state.shape}, failsafe {failsafe.shape} do not match "
+                             f"(N, K, {NX}), (N, K, {NU_ROAD}), (N, K, 4, 3), (N, K)")
+        if not (isinstance(first, (int, np.integer)) and 0 <= first and first + n <= self.n):
+            raise ValueError(f"readings of variants {first!r} ... + {n}: the core has {self.n}")
+        if self._read is None:
+            self._read = (_by_columns(self._Srel),
+                          np.ascontiguousarray(self._Y[:, :, kernel.READ_Y]))
         hw = self.hw
+
+        def rows(a):   # the variants' parameter rows
+            return a if a.shape[0] == 1 else a[first:first + n]
+
+        (ptr, idx, val), y = self._read
         out = np.empty((n * k, kernel.NREAD))
-        rows = (np.ascontiguousarray(a).reshape(n * k, *a.shape[2:])
-                for a in (X, road, hw_state, failsafe))
-        kernel.readings(k, *rows, self._Srel, self._Yread, hw.kinds, hw.P, hw.TX, hw.TF, hw.TN,
-                        self._stop, G, out)
+        kernel.readings(k, *(np.ascontiguousarray(a).reshape(n * k, *a.shape[2:])
+                             for a in (X, road, hw_state, failsafe)),
+                        (ptr, idx, rows(val)), rows(y), hw.kinds,
+                        *(rows(a) for a in (hw.P, hw.TX, hw.TF, hw.TN, self._stop)), G, out)
         return out.reshape(n, k, kernel.NREAD)
 
 
@@ -192,6 +201,15 @@ def channels(out: np.ndarray) -> dict:
     d["imu"] = {name: (out[..., b:b + 3], out[..., b + 3:b + 6], out[..., b + 6:b + 10])
                 for name, b in IMU_COLUMNS.items()}
     return d
+
+
+def _by_columns(M: np.ndarray) -> tuple:
+    """M (NM, R, C) by its non-zero entries, column after column (kernel._sparse_matvec):
+    ptr (C + 1,), row indices idx (nnz,) and values (NM, nnz) of the entries non-zero in any
+    of the NM matrices."""
+    cols, rows = np.nonzero(np.any(M != 0, axis=0).T)     # column-major, rows increasing
+    ptr = np.searchsorted(cols, np.arange(M.shape[2] + 1)).astype(np.int64)
+    return ptr, rows.astype(np.int64), np.ascontiguousarray(M[:, rows, cols])
 
 
 def _common(M: np.ndarray) -> np.ndarray:

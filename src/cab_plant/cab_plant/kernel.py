@@ -273,12 +273,14 @@ def imu_readings(a, ang, g, out):
 
 
 @njit(cache=True, inline="always")
-def _corners(r, i, X, U, S, FS, srel, kinds, P, TX, TF, TN, stop, w, sv, o, col):
-    """Row r (parameters of variant i): w = [x, road, force beyond the linear part] for the
-    sensor matrix, and stroke, rel_v, damper force, end-stop force (4 each) into o[col:]."""
-    w[:NX] = X[r]
-    w[NX:NX + NU_ROAD] = U[r]
-    _matvec(X[r], srel, sv)
+def _corners(r, i, X, U, S, FS, sv, kinds, P, TX, TF, TN, stop, w, o, col):
+    """Row r (parameters of variant i; sv its [stroke, rel_v]): w = [x, road, force beyond
+    the linear part] for the sensor matrix, and stroke, rel_v, damper force, end-stop force
+    (4 each) into o[col:]."""
+    for q in range(NX):   # element by element: a slice assignment costs more than the row
+        w[q] = X[r, q]
+    for q in range(NU_ROAD):
+        w[NX + q] = U[r, q]
     for c in range(4):
         s, v = sv[c], sv[4 + c]
         d = applied(kinds[c], P, TX, TF, TN, i, S, r, c, FS[r], v)
@@ -288,6 +290,19 @@ def _corners(r, i, X, U, S, FS, srel, kinds, P, TX, TF, TN, stop, w, sv, o, col)
         o[col + 4 + c] = v
         o[col + 8 + c] = d
         o[col + 12 + c] = f_stop
+
+
+@njit(cache=True, inline="always")
+def _sparse_matvec(v, ptr, idx, val, out):
+    """out = v @ M from M's non-zero entries by columns (column c: rows idx[ptr[c]:ptr[c + 1]],
+    increasing, values val[ptr[c]:ptr[c + 1]]): _matvec's sums in _matvec's order, without
+    the zero terms (which change no finite sum, nor its sign of zero). For a sparse M with
+    few columns (Srel: 64 of 264 entries)."""
+    for c in range(out.size):
+        acc = 0.0
+        for j in range(ptr[c], ptr[c + 1]):
+            acc += v[idx[j]] * val[j]
+        out[c] = acc
 
 
 @njit(cache=True, inline="always")
@@ -313,8 +328,8 @@ def _outputs_block(b, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
     for r in range(b * BLOCK, min(X.shape[0], (b + 1) * BLOCK)):
         o = out[r]
         i = r if P.shape[0] > 1 else 0
-        _corners(r, i, X, U, S, FS, Srel[r if Srel.shape[0] > 1 else 0], kinds, P, TX, TF,
-                 TN, stop, w, sv, o, OUT_STROKE)
+        _matvec(X[r], Srel[r if Srel.shape[0] > 1 else 0], sv)
+        _corners(r, i, X, U, S, FS, sv, kinds, P, TX, TF, TN, stop, w, o, OUT_STROKE)
         _matvec(w, Y[r if Y.shape[0] > 1 else 0], y)
         o[:N_MOUNT] = y[:N_MOUNT]
         for k in range(N_IMU):
@@ -364,19 +379,22 @@ def _readings_block(b, per, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g,
         o = out[r]
         v = r // per
         i = v if P.shape[0] > 1 else 0
-        _corners(r, i, X, U, S, FS, Srel[v if Srel.shape[0] > 1 else 0], kinds, P, TX, TF,
-                 TN, stop, w, sv, o, 0)
+        _sparse_matvec(X[r], Srel[0], Srel[1], Srel[2][v if Srel[2].shape[0] > 1 else 0], sv)
+        _corners(r, i, X, U, S, FS, sv, kinds, P, TX, TF, TN, stop, w, o, 0)
         _matvec(w, Y[v if Y.shape[0] > 1 else 0], y)
         for k in range(N_IMU):
             _imu(y, 0, 3, k, g, a, ang, f)
-            o[READ_IMU + 7 * k:READ_IMU + 7 * k + 7] = f
+            for m in range(7):
+                o[READ_IMU + 7 * k + m] = f[m]
 
 
 @njit(cache=True, nogil=True)
 def readings(per, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
     """The published readings (layout: NREAD) of each row, rows v * per ... (v + 1) * per - 1
     being instants of variant v (its parameter rows, when there are more than one): X (R, NX),
-    U (R, 9), S (R, 4, 3), FS (R,) as for outputs(); Y the sensor matrices' READ_Y columns;
-    -> out (R, NREAD). Without the GIL: threads may compute other variants meanwhile."""
+    U (R, 9), S (R, 4, 3), FS (R,) as for outputs(); Srel by its non-zero entries (ptr, idx,
+    val (NS, nnz)) as _sparse_matvec takes them, Y the sensor matrices' READ_Y columns
+    -> out (R, NREAD). Without the GIL: threads may compute other variants
+    meanwhile."""
     for b in range((X.shape[0] + BLOCK - 1) // BLOCK):
         _readings_block(b, per, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out)

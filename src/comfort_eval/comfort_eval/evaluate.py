@@ -18,7 +18,6 @@ their layout. A metric whose topic is not in the bag is None; the rest is still 
 
 from __future__ import annotations
 
-import copy
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -66,7 +65,7 @@ def _imu_columns(role: str):
             return d["stamp_ns"], {"acc": acc}
         if role in ("floor", "axle"):
             return d["stamp_ns"], {"acc_y": acc[:, 1]}
-        norm = np.linalg.norm(q, axis=1)
+        norm = np.sqrt(np.einsum("ij,ij->i", q, q))
         if np.any(~(np.abs(norm - 1.0) < 0.01)):  # also NaN
             i = int(np.flatnonzero(~(np.abs(norm - 1.0) < 0.01))[0])
             raise cdr.LayoutError(
@@ -408,6 +407,11 @@ def _metrics(run: RunData, w: dict, running: dict, floor, a: float, b: float, la
     }
 
 
+def _copied(d: dict) -> dict:
+    """A copy of a record's nested dicts (their values are numbers, strings, None)."""
+    return {k: _copied(v) if isinstance(v, dict) else v for k, v in d.items()}
+
+
 def evaluate_run(run: RunData, baseline_av: float | None = None) -> dict:
     """The `runs[]` record of a loaded run (see the design's "Evaluator JSON")."""
     w, running = weighted_signals(run)
@@ -434,7 +438,7 @@ def evaluate_run(run: RunData, baseline_av: float | None = None) -> dict:
                 continue
             last = i == len(run.switches) - 1
             # a segment over the whole run (one controller throughout) has the run's numbers
-            seg = (copy.deepcopy(whole) if (a, b, last) == (start, end, True) else
+            seg = (_copied(whole) if (a, b, last) == (start, end, True) else
                    _metrics(run, w, running, floor, a, b, last, baseline_av))
             record["segments"].append({"controller": name, "start_s": a - start,
                                        "end_s": b - start, "duration_s": b - a, **seg})

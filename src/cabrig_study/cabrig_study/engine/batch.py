@@ -1,7 +1,8 @@
 """Many cases at once: one cab_plant.core.Core of N variants stepped in closed loop with the
 laws compiled (engine.kernel), the same lockstep order as `loop.run_case` (sensor frame k, the
 law's command for it, the step to k + 1 with it); what the plant publishes of the dampers,
-end stops and IMUs at every instant after (cab_plant.core.Core.readings, all variants at once).
+end stops and IMUs at every instant after (cab_plant.core.Core.readings, a variant's instants at
+once).
 
 For cases with one controller, no switches, no sensor noise or latency (the mux then forwards
 the law's command unchanged, and the sensor frame is the model's output): grouped by what a
@@ -62,9 +63,11 @@ class Roads:
             return self._built[key]
 
 
-def run_batch(cases: list[Case], roads: Roads | None = None) -> list[dict]:
+def run_batch(cases: list[Case], roads: Roads | None = None):
     """The decoded topics comfort_eval evaluates (evaluate.run_from_arrays) of each case of
-    one group (group_key). The compiled parts release the GIL: threads may run other groups."""
+    one group (group_key), one case after the other (a generator: each case's readings are
+    computed when asked for, to be evaluated while in the cache). The compiled parts release
+    the GIL: threads may run other groups meanwhile."""
     roads = Roads() if roads is None else roads
     vehicle = cases[0].vehicle_dict()
     front, rear = cases[0].hardware_pair
@@ -80,21 +83,18 @@ def run_batch(cases: list[Case], roads: Roads | None = None) -> list[dict]:
     SS = np.empty((n_var, steps + 1, 4, 3))
     closed_loop(*core.kernel_arrays(), u, core.mount_velocity_matrix(), *laws,
                 core.substeps, core.stop_substeps, core.dt, X, SS)
-    road_at = u.transpose(1, 0, 2).copy()
-    road_at[:, 0] = 0.0   # the readings at t = 0 see the road of no step yet (Core.reset)
-    r = core.readings(X, road_at, SS, np.zeros((n_var, steps + 1), bool))
-    del X, SS, road_at
     stamps = np.arange(steps + 1, dtype=np.int64) * N.DT_NS
+    exact = np.zeros((1, steps + 1), bool)
     c = READING_COLUMNS
-    result = []
     for i in range(n_var):
-        d = {N.DAMPER_APPLIED: {"stamp_ns": stamps, "position": r[i, :, c["stroke"]],
-                                "velocity": r[i, :, c["rel_v"]],
-                                "effort": r[i, :, c["damper_force"]]},
-             N.END_STOPS: {"stamp_ns": stamps, "effort": r[i, :, c["end_stop_force"]]},
+        road = u[:, i:i + 1].transpose(1, 0, 2).copy()
+        road[:, 0] = 0.0   # the readings at t = 0 see the road of no step yet (Core.reset)
+        r = core.readings(X[i:i + 1], road, SS[i:i + 1], exact, first=i)[0]
+        d = {N.DAMPER_APPLIED: {"stamp_ns": stamps, "position": r[:, c["stroke"]],
+                                "velocity": r[:, c["rel_v"]], "effort": r[:, c["damper_force"]]},
+             N.END_STOPS: {"stamp_ns": stamps, "effort": r[:, c["end_stop_force"]]},
              N.STEERING: {"stamp_ns": stamps, "position": u[:, i, 8:9]}}
         for topic, b in _IMU:
-            d[topic] = {"stamp_ns": stamps, "linear_acceleration": r[i, :, b:b + 3],
-                        "orientation": r[i, :, b + 3:b + 7]}
-        result.append(d)
-    return result
+            d[topic] = {"stamp_ns": stamps, "linear_acceleration": r[:, b:b + 3],
+                        "orientation": r[:, b + 3:b + 7]}
+        yield d
