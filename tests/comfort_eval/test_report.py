@@ -135,6 +135,23 @@ def test_json_values(full_bag):
     assert len(r["segments"]) == 1 and r["segments"][0]["controller"] == "passive"
 
 
+def test_a_segment_over_the_whole_run_has_the_runs_numbers(full_bag):
+    """One controller throughout: its segment is the run's window [start, end] (evaluated
+    once, copied), and a copy of its own."""
+    from comfort_eval.evaluate import _floor_weighted, _metrics, load_run, weighted_signals
+
+    r = evaluate_bag(full_bag)
+    run = load_run(full_bag)
+    w, running = weighted_signals(run)
+    want = _metrics(run, w, running, _floor_weighted(run), float(run.imu.t[0]),
+                    float(run.imu.t[-1]), True, None)
+    (seg,) = r["segments"]
+    assert {k: seg[k] for k in want} == want == {k: r[k] for k in want}
+    seg["damper"]["corners"]["fl"]["max_force_n"] = -1.0
+    seg["aw"]["x"] = -1.0
+    assert r["damper"]["corners"]["fl"]["max_force_n"] == 200.0 and r["aw"]["x"] > 0
+
+
 def test_missing_topics_are_null(tmp_path):
     write_bag(tmp_path / "only_imu", {N.IMU_B_PILLAR: _bpillar()}, FS)
     r = evaluate_bag(tmp_path / "only_imu")

@@ -83,6 +83,8 @@ def test_batched_variants_are_the_protocol_loop():
     batched = simulate(cases, progress=False, workers=1)
     for case, got in zip(cases, batched, strict=True):
         assert_same_record(got, _one((case, None, None)), case.label)
+    # in threads of this process (the compiled parts release the GIL): the same records
+    assert simulate(cases, progress=False, workers=2) == batched
 
 
 def test_a_switch_logged_off_its_step_is_placed_on_it(tmp_path):

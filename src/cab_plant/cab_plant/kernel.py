@@ -317,14 +317,17 @@ def _imu(y, first, angles, k, g, a, ang, f):
 
 
 @njit(cache=True)
+def _buffers(ny):
+    """Work buffers of an outputs or readings block: w = [x, road, forces], [stroke, rel_v],
+    the sensor matrix's ny outputs, an IMU's acceleration, angles and reading."""
+    return (np.empty(NX + NU_ROAD + NU_F), np.empty(8), np.empty(ny), np.empty(3), np.empty(5),
+            np.empty(7))
+
+
+@njit(cache=True)
 def _outputs_block(b, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
     """Rows b * BLOCK ... of outputs()."""
-    w = np.empty(NX + NU_ROAD + NU_F)
-    a = np.empty(3)
-    ang = np.empty(5)
-    y = np.empty(Y.shape[2])
-    f = np.empty(7)
-    sv = np.empty(8)
+    w, sv, y, a, ang, f = _buffers(Y.shape[2])
     for r in range(b * BLOCK, min(X.shape[0], (b + 1) * BLOCK)):
         o = out[r]
         i = r if P.shape[0] > 1 else 0
@@ -369,12 +372,7 @@ READ_Y = np.array([N_MOUNT + m * N_IMU + k for m in (0, 1, 2, 6, 7, 8, 9, 10)
 @njit(cache=True)
 def _readings_block(b, per, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
     """Rows b * BLOCK ... of readings()."""
-    w = np.empty(NX + NU_ROAD + NU_F)
-    a = np.empty(3)
-    ang = np.empty(5)
-    y = np.empty(Y.shape[2])
-    f = np.empty(7)
-    sv = np.empty(8)
+    w, sv, y, a, ang, f = _buffers(Y.shape[2])
     for r in range(b * BLOCK, min(X.shape[0], (b + 1) * BLOCK)):
         o = out[r]
         v = r // per

@@ -95,15 +95,15 @@ class RunStore:
         return self.runs[run_key(case)]["run"]
 
 
-CHUNK = 4  # cases per engine call and process: the engine batches them; an interrupt loses
+CHUNK = 4  # cases per engine call and worker: the engine batches them; an interrupt loses
 #            at most the chunk in progress
 
 
 def run_all(cases, store: RunStore, workers: int | None = None, desc: str = "runs",
             progress: bool = True) -> list[dict]:
     """The evaluator runs of `cases` (in order): those in `store` as stored, the rest simulated
-    by the engine in chunks of CHUNK x workers cases (workers: processes, default one per core;
-    1: in this process), each chunk stored as soon as it is done."""
+    by the engine in chunks of CHUNK x workers cases (workers: cores, default all; 1: this
+    thread alone; engine.simulate), each chunk stored as soon as it is done."""
     cases = list(cases)
     keys = dict.fromkeys(run_key(c) for c in cases)
     todo = list({run_key(c): c for c in cases if run_key(c) not in store}.values())

@@ -1,4 +1,8 @@
-"""simulate(): many cases, on all cores, each evaluated (and optionally written as a bag)."""
+"""simulate(): many cases, on all cores, each evaluated (and optionally written as a bag).
+
+Batched cases (engine.batch) run in threads of the calling process: the compiled loop and the
+readings release the GIL, and no process has to start (a spawned one takes 2-3 s of CPU to
+import and load the kernels); the per-step protocol loop (Python) runs in processes."""
 
 import os
 import sys
@@ -54,10 +58,12 @@ def simulate(cases, *, workers: int | None = None, progress: bool = True, bag_di
              baseline_av=None) -> list[dict]:
     """Run every Case; per case the `runs[]` record of `comfort_eval report --json` (same keys,
     same numbers as for the graph's bag of that case; "bag" = the bag written under `bag_dir`,
-    else the case's label). workers: processes (default: one per core, at most one per case;
-    1 = in this process). progress: a line per finished case on stderr. baseline_av: the av
-    that `change_pct` refers to (None: null, as without --baseline), one for all cases or a
-    sequence of one per case."""
+    else the case's label). workers: cores used (default: one per core, at most one per
+    case; 1 = this thread alone): the batched cases run in as many threads of this process,
+    the others (the protocol loop, bags) in as many spawned processes, one after the other
+    (no more busy threads than workers). progress: a line per finished case on stderr.
+    baseline_av: the av that `change_pct` refers to (None: null, as without --baseline), one
+    for all cases or a sequence of one per case."""
     cases = check_cases(cases)
     if baseline_av is None or isinstance(baseline_av, (int, float)):
         baseline_av = [baseline_av] * len(cases)
