@@ -109,7 +109,11 @@ def simulate(cases, *, workers: int | None = None, progress: bool = True, bag_di
     # the batches in threads of this process: the compiled loop and readings release the GIL
     roads = Roads()
     jobs = [(idx, [cases[i] for i in idx], [baseline_av[i] for i in idx]) for idx in parts]
-    with ThreadPoolExecutor(max_workers=max(1, min(workers, len(jobs)))) as pool:
+    if workers == 1 or len(jobs) == 1:
+        for idx, cs, bs in jobs:
+            done(idx, _batch(cs, bs, roads))
+        return results
+    with ThreadPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
         futures = [(idx, pool.submit(_batch, cs, bs, roads)) for idx, cs, bs in jobs]
         for idx, fut in futures:
             done(idx, fut.result())
