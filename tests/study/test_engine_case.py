@@ -1,6 +1,7 @@
 """cabrig_study.engine: bad input is refused on construction, before anything runs; the
 defaults are rig.sh's; a run is deterministic and its bag evaluates to its record."""
 
+import json
 import math
 
 import pytest
@@ -83,8 +84,10 @@ def test_batched_variants_are_the_protocol_loop():
     batched = simulate(cases, progress=False, workers=1)
     for case, got in zip(cases, batched, strict=True):
         assert_same_record(got, _one((case, None, None)), case.label)
-    # in threads of this process (the compiled parts release the GIL): the same records
-    assert simulate(cases, progress=False, workers=2) == batched
+    # in threads of this process (the compiled parts release the GIL): the same records, to
+    # the bit (JSON: repr of every float, NaN included)
+    threaded = simulate(cases, progress=False, workers=2)
+    assert json.dumps(threaded) == json.dumps(batched)
 
 
 def test_a_switch_logged_off_its_step_is_placed_on_it(tmp_path):

@@ -18,7 +18,7 @@ from .case import Case, check_cases
 from .loop import run_case
 from .topics import evaluate_recording
 
-BATCH = 16  # variants a thread steps at once (memory: about 6 MB per variant and 20 s)
+BATCH = 32  # variants a thread steps at once (memory: about 4 MB per variant and 20 s)
 
 
 def _one(args) -> dict:
