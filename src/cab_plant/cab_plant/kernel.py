@@ -272,42 +272,74 @@ def imu_readings(a, ang, g, out):
         imu_reading(a[r], ang[r], g, out[r])
 
 
+@njit(cache=True, inline="always")
+def _corners(r, i, X, U, S, FS, sv, kinds, P, TX, TF, TN, stop, w, o, col):
+    """Row r (parameters of variant i; sv its [stroke, rel_v]): w = [x, road, force beyond
+    the linear part] for the sensor matrix, and stroke, rel_v, damper force, end-stop force
+    (4 each) into o[col:]."""
+    for q in range(NX):   # element by element: a slice assignment costs more than the row
+        w[q] = X[r, q]
+    for q in range(NU_ROAD):
+        w[NX + q] = U[r, q]
+    for c in range(4):
+        s, v = sv[c], sv[4 + c]
+        d = applied(kinds[c], P, TX, TF, TN, i, S, r, c, FS[r], v)
+        f_stop = stop_force(s, v, stop[i])
+        w[NX + NU_ROAD + c] = d + f_stop + P[i, c, C_NOM] * v
+        o[col + c] = s
+        o[col + 4 + c] = v
+        o[col + 8 + c] = d
+        o[col + 12 + c] = f_stop
+
+
+@njit(cache=True, inline="always")
+def _sparse_matvec(v, ptr, idx, val, out):
+    """out = v @ M from M's non-zero entries by columns (column c: rows idx[ptr[c]:ptr[c + 1]],
+    increasing, values val[ptr[c]:ptr[c + 1]]): _matvec's sums in _matvec's order, without
+    the zero terms (which change no finite sum, nor its sign of zero). For a sparse M with
+    few columns (Srel: 64 of 264 entries)."""
+    for c in range(out.size):
+        acc = 0.0
+        for j in range(ptr[c], ptr[c + 1]):
+            acc += v[idx[j]] * val[j]
+        out[c] = acc
+
+
+@njit(cache=True, inline="always")
+def _imu(y, first, angles, k, g, a, ang, f):
+    """IMU k's reading (imu_reading into f) from y's IMU rows (core.IMU_ROWS, each over the
+    IMUs) from column `first`, its five angle rows from row `angles` on."""
+    for m in range(3):
+        a[m] = y[first + m * N_IMU + k]
+    for m in range(5):
+        ang[m] = y[first + (angles + m) * N_IMU + k]
+    imu_reading(a, ang, g, f)
+
+
+@njit(cache=True)
+def _buffers(ny):
+    """Work buffers of an outputs or readings block: w = [x, road, forces], [stroke, rel_v],
+    the sensor matrix's ny outputs, an IMU's acceleration, angles and reading."""
+    return (np.empty(NX + NU_ROAD + NU_F), np.empty(8), np.empty(ny), np.empty(3), np.empty(5),
+            np.empty(7))
+
+
 @njit(cache=True)
 def _outputs_block(b, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
     """Rows b * BLOCK ... of outputs()."""
-    w = np.empty(NX + NU_ROAD + NU_F)
-    a = np.empty(3)
-    ang = np.empty(5)
-    y = np.empty(Y.shape[2])
-    f = np.empty(7)
-    sv = np.empty(8)
+    w, sv, y, a, ang, f = _buffers(Y.shape[2])
     for r in range(b * BLOCK, min(X.shape[0], (b + 1) * BLOCK)):
         o = out[r]
         i = r if P.shape[0] > 1 else 0
-        srel = Srel[r if Srel.shape[0] > 1 else 0]
-        Yr = Y[r if Y.shape[0] > 1 else 0]
-        w[:NX] = X[r]
-        w[NX:NX + NU_ROAD] = U[r]
-        _matvec(X[r], srel, sv)
-        for c in range(4):
-            s, v = sv[c], sv[4 + c]
-            d = applied(kinds[c], P, TX, TF, TN, i, S, r, c, FS[r], v)
-            f_stop = stop_force(s, v, stop[i])
-            w[NX + NU_ROAD + c] = d + f_stop + P[i, c, C_NOM] * v
-            o[OUT_STROKE + c] = s
-            o[OUT_REL_V + c] = v
-            o[OUT_DAMPER + c] = d
-            o[OUT_STOP + c] = f_stop
-        _matvec(w, Yr, y)
+        _matvec(X[r], Srel[r if Srel.shape[0] > 1 else 0], sv)
+        _corners(r, i, X, U, S, FS, sv, kinds, P, TX, TF, TN, stop, w, o, OUT_STROKE)
+        _matvec(w, Y[r if Y.shape[0] > 1 else 0], y)
         o[:N_MOUNT] = y[:N_MOUNT]
-        for k in range(N_IMU):   # y's IMU rows: core.IMU_ROWS, each over the IMUs
+        for k in range(N_IMU):
             col = OUT_IMU + 10 * k
             for m in range(3):
-                a[m] = y[N_MOUNT + m * N_IMU + k]
                 o[col + 3 + m] = y[N_MOUNT + (3 + m) * N_IMU + k]
-            for m in range(5):
-                ang[m] = y[N_MOUNT + (6 + m) * N_IMU + k]
-            imu_reading(a, ang, g, f)
+            _imu(y, N_MOUNT, 6, k, g, a, ang, f)
             o[col:col + 3] = f[:3]
             o[col + 6:col + 10] = f[3:]
 
@@ -326,3 +358,41 @@ def outputs_parallel(X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
     """outputs() with the blocks of rows shared among the cores."""
     for b in prange((X.shape[0] + BLOCK - 1) // BLOCK):
         _outputs_block(b, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out)
+
+
+# readings(): stroke, rel_v, damper force, end-stop force (4 each), then per IMU specific force
+# (3) and quaternion x y z w (4): what the plant publishes on /cab/damper/applied, /cab/end_stops
+# and the IMUs' linear_acceleration and orientation; from Y's columns READ_Y alone
+READ_IMU = 16
+NREAD = READ_IMU + 7 * N_IMU
+READ_Y = np.array([N_MOUNT + m * N_IMU + k for m in (0, 1, 2, 6, 7, 8, 9, 10)
+                   for k in range(N_IMU)])
+
+
+@njit(cache=True)
+def _readings_block(b, per, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
+    """Rows b * BLOCK ... of readings()."""
+    w, sv, y, a, ang, f = _buffers(Y.shape[2])
+    for r in range(b * BLOCK, min(X.shape[0], (b + 1) * BLOCK)):
+        o = out[r]
+        v = r // per
+        i = v if P.shape[0] > 1 else 0
+        _sparse_matvec(X[r], Srel[0], Srel[1], Srel[2][v if Srel[2].shape[0] > 1 else 0], sv)
+        _corners(r, i, X, U, S, FS, sv, kinds, P, TX, TF, TN, stop, w, o, 0)
+        _matvec(w, Y[v if Y.shape[0] > 1 else 0], y)
+        for k in range(N_IMU):
+            _imu(y, 0, 3, k, g, a, ang, f)
+            for m in range(7):
+                o[READ_IMU + 7 * k + m] = f[m]
+
+
+@njit(cache=True, nogil=True)
+def readings(per, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
+    """The published readings (layout: NREAD) of each row, rows v * per ... (v + 1) * per - 1
+    being instants of variant v (its parameter rows, when there are more than one): X (R, NX),
+    U (R, 9), S (R, 4, 3), FS (R,) as for outputs(); Srel by its non-zero entries (ptr, idx,
+    val (NS, nnz)) as _sparse_matvec takes them, Y the sensor matrices' READ_Y columns
+    -> out (R, NREAD). Without the GIL: threads may compute other variants
+    meanwhile."""
+    for b in range((X.shape[0] + BLOCK - 1) // BLOCK):
+        _readings_block(b, per, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out)

@@ -65,7 +65,7 @@ def _imu_columns(role: str):
             return d["stamp_ns"], {"acc": acc}
         if role in ("floor", "axle"):
             return d["stamp_ns"], {"acc_y": acc[:, 1]}
-        norm = np.linalg.norm(q, axis=1)
+        norm = np.sqrt(np.einsum("ij,ij->i", q, q))
         if np.any(~(np.abs(norm - 1.0) < 0.01)):  # also NaN
             i = int(np.flatnonzero(~(np.abs(norm - 1.0) < 0.01))[0])
             raise cdr.LayoutError(
@@ -151,8 +151,8 @@ class _Accumulator:
         n, i0 = len(stamps), self.count
         self._grow(i0 + n)
         for name, v in cols.items():
-            bad = ~np.isfinite(v)
-            if bad.any():
+            if not np.isfinite(v).all():
+                bad = ~np.isfinite(v)
                 i = int(np.flatnonzero(bad.reshape(len(v), -1).any(axis=1))[0])
                 raise EvalError(
                     f"{where}: {self.topic}: NaN/inf {name} in message {i0 + i} "
@@ -407,19 +407,25 @@ def _metrics(run: RunData, w: dict, running: dict, floor, a: float, b: float, la
     }
 
 
+def _copied(d: dict) -> dict:
+    """A copy of a record's nested dicts (their values are numbers, strings, None)."""
+    return {k: _copied(v) if isinstance(v, dict) else v for k, v in d.items()}
+
+
 def evaluate_run(run: RunData, baseline_av: float | None = None) -> dict:
     """The `runs[]` record of a loaded run (see the design's "Evaluator JSON")."""
     w, running = weighted_signals(run)
     floor = _floor_weighted(run)
     t = run.imu.t
     start, end = float(t[0]), float(t[-1])
+    whole = _metrics(run, w, running, floor, start, end, True, baseline_av)
     record = {
         "bag": run.bag,
         "duration_s": end - start,
         "imu_topic": run.imu_topic,
         "sample_rate_hz": run.fs,
         "controller": None,
-        **_metrics(run, w, running, floor, start, end, True, baseline_av),
+        **whole,
         "segments": [],
     }
     if run.switches:
@@ -430,7 +436,10 @@ def evaluate_run(run: RunData, baseline_av: float | None = None) -> dict:
             b = bounds[i + 1]
             if b <= a:
                 continue
-            seg = _metrics(run, w, running, floor, a, b, i == len(run.switches) - 1, baseline_av)
+            last = i == len(run.switches) - 1
+            # a segment over the whole run (one controller throughout) has the run's numbers
+            seg = (_copied(whole) if (a, b, last) == (start, end, True) else
+                   _metrics(run, w, running, floor, a, b, last, baseline_av))
             record["segments"].append({"controller": name, "start_s": a - start,
                                        "end_s": b - start, "duration_s": b - a, **seg})
     return record
