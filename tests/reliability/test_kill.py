@@ -92,6 +92,8 @@ def start(run: Run, domain: int) -> subprocess.Popen:
            "--step-timeout", "2", "--timeout", "600", "--quiet", "--bag", str(run.bag)]
     for name in c.controllers:
         cmd += ["--controller", name]
+    if any(victim in c.controllers for victim, _ in c.kills):  # a controller process to kill
+        cmd.append("--standalone-controllers")
     run.log = run.bag.parent / f"{run.bag.name}.rig.out"
     with open(run.log, "w") as out:
         return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,

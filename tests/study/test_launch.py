@@ -82,7 +82,8 @@ def test_every_problem_at_once(tmp_path):
 
 
 def test_node_command_lines(tmp_path):
-    s = _spec(tmp_path, "--switch", "5:passive", "--seed", "3", "--speed", "15")
+    s = _spec(tmp_path, "--switch", "5:passive", "--seed", "3", "--speed", "15",
+              "--standalone-controllers")
     cmds = commands(s)
     assert [c.label for c in cmds] == ["recorder", "damper_mux", "skyhook_semi_c5", "passive",
                                        "road_rig", "controller_select", "plant"]
@@ -103,6 +104,18 @@ def test_node_command_lines(tmp_path):
             "-p configuration:=rig -p state_subscribers:=4 -p speed:=15 -p step_timeout:=5 "
             "-p wait_for_recorder:=true") in by["plant"]
     assert cmds[-1].argv(True)[:4] == ["ros2", "run", "cab_plant", "plant_node"]
+
+
+def test_controllers_hosted_in_the_mux_by_default(tmp_path):
+    cmds = commands(_spec(tmp_path, "--switch", "5:passive"))
+    assert [c.label for c in cmds] == ["recorder", "damper_mux", "road_rig", "controller_select",
+                                       "plant"]
+    by = {c.label: " ".join(c.argv(False)) for c in cmds}
+    assert ("-p controllers:=['skyhook_semi_c5', 'passive'] -p initial:=skyhook_semi_c5 "
+            "-p fallback:=passive -p hosted:=['skyhook_semi_c5', 'passive']") in by["damper_mux"]
+    assert "-p state_subscribers:=2 " in by["plant"]  # the mux and the recorder
+    # the recorder still waits for (and records) each controller's command topic
+    assert "'/cab/controllers/passive/command'" in by["recorder"]
 
 
 def test_realtime_command_lines(tmp_path):

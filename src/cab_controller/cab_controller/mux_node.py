@@ -8,6 +8,7 @@ valid commands out of the subscription's history (flood resistance, issue 14).
 """
 
 import re
+import struct
 import time
 
 from rclpy.clock import Clock, ClockType
@@ -16,7 +17,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from cabrig_common import names, qos
-from cabrig_common.cdr import MalformedCdr, leading_stamp
+from cabrig_common.cdr import JointStateCdr, MalformedCdr, leading_stamp, stamp_bytes
 from cabrig_common.diagnostics import ERROR, OK, WARN, Diagnostics
 from cabrig_common.msgs import InvalidMessage, read_joint_state
 from cabrig_common.node_runner import CabrigNode, main_for
@@ -25,6 +26,8 @@ from cabrig_common.plausibility import Implausible, check_stamp, check_values
 
 from . import mux as core
 from .mux import SHAPES, DamperMux
+from .nodes import ControllerNode
+from .presets import PRESETS
 
 HELP = """damper_mux: forwards one controller's command to /cab/damper/command, switches live.
 
@@ -36,13 +39,21 @@ A switch happens at a step boundary and cross-fades over crossfade_time; an unkn
 running controller is refused. A silent (lockstep: command_timeout wall s after the state;
 realtime: stale_after) or invalid active controller is replaced by `fallback`.
 
+hosted: controllers (of `controllers`, by preset name) run in the mux's process: each is the
+controller node of its preset (the same node name, parameters, /diagnostics and command topic
+as the standalone node: `ros2 param set /<preset> ...` and parameter files work alike), but
+the mux hands it each state it receives and takes its command without a topic hop; its
+command still goes out on /cab/controllers/<preset>/command (recorded).
+
 usage: damper_mux [--ros-args -p controllers:="[passive, skyhook_active_c20]"
+                   -p hosted:="[passive, skyhook_active_c20]"
                    -p initial:=NAME -p fallback:=passive -p crossfade_time:=0.05
                    -p crossfade_shape:=smooth|linear -p command_timeout:=0.1
                    -p stale_after:=0.01 -p mode:=lockstep|realtime -p startup_wait:=20.0]
 """
 _NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*$")
 _CORNERS = list(names.CORNERS)
+_EFFORT = struct.Struct("<4d")
 _LEVEL = {core.OK: OK, core.WARN: WARN, core.ERROR: ERROR}  # the core's ints -> DiagnosticStatus
 
 
@@ -74,10 +85,28 @@ def read_effort(msg: JointState):
     try:
         if msg.name != _CORNERS or len(eff) != 4:
             eff = read_joint_state(msg, names.CORNERS, ("effort",))["effort"].tolist()
-        check_values("force", eff, "effort")
-    except (InvalidMessage, Implausible) as exc:
+    except InvalidMessage as exc:
         return None, str(exc)
-    return eff, ""  # the usual case, no copies
+    return checked_effort(eff)  # the usual case, no copies
+
+
+def checked_effort(eff):
+    """(eff, '') when every force is finite and within plausibility.LIMITS['force'], else
+    (None, why)."""
+    try:
+        check_values("force", eff, "effort")
+    except Implausible as exc:
+        return None, str(exc)
+    return eff, ""
+
+
+def check_hosted(v) -> str | None:
+    if not isinstance(v, list) or not all(isinstance(n, str) for n in v):
+        return f"must be a list of controller presets, got {v!r}"
+    bad = [n for n in v if n not in PRESETS]
+    if bad:
+        return f"not controller presets: {bad}"
+    return None if len(set(v)) == len(v) else f"names repeat: {v}"
 
 
 class MuxNode(CabrigNode):
@@ -89,6 +118,8 @@ class MuxNode(CabrigNode):
                   check_controllers, read_only=True),
             Param("initial", "", "first active controller ('' = the first of controllers)",
                   read_only=True),
+            Param("hosted", [""], "controllers (presets of `controllers`) run in this process "
+                  "('' = none)", lambda v: check_hosted([n for n in v if n]), read_only=True),
             Param("mode", "lockstep", "lockstep (event-driven on stamps) or realtime",
                   one_of(("lockstep", "realtime")), read_only=True),
             Param("startup_wait", 20.0, "lockstep: wall s to wait at start for every listed "
@@ -98,6 +129,10 @@ class MuxNode(CabrigNode):
                   in_range(0.0, 600.0), read_only=True),
         ]).values
         controllers = fixed["controllers"]
+        hosted = [n for n in fixed["hosted"] if n]
+        stray = [n for n in hosted if n not in controllers]
+        if stray:
+            raise ConfigError(f"hosted: {stray} not in controllers {controllers}")
         self.params = ParamSet(self, [
             Param("fallback", "passive", "controller used when the active one fails",
                   one_of(controllers)),
@@ -119,7 +154,11 @@ class MuxNode(CabrigNode):
         self.diag.set("mode", fixed["mode"])
         self.diag.set("controllers", ",".join(controllers))
         self.diag.set("fallback", self.params["fallback"])
-        self._out = JointState(name=_CORNERS)
+        self._out = JointStateCdr("", _CORNERS, ("effort",))
+        self._out_effort = self._out.values["effort"]
+        # hosted controllers: the controller nodes of their presets, spun by this process
+        self.hosted = [ControllerNode(PRESETS[n].family, [], hosted=n) for n in hosted]
+        self.companions = list(self.hosted)
         self._cmd_pub = None
         self._active_pub = self.create_publisher(String, names.CONTROLLER_ACTIVE, qos.LATCHED)
         p = self.params
@@ -130,7 +169,7 @@ class MuxNode(CabrigNode):
             first_command_timeout=fixed["startup_wait"], forward=self._forward,
             announce=self._announce, report=self._report, has_publisher=self._has_publisher,
             stamp_clock=time.time_ns)
-        for name in controllers:
+        for name in set(controllers) - set(hosted):
             self.create_subscription(JointState, names.controller_command_topic(name),
                                      lambda data, n=name: self._on_command(n, data), qos.STREAM,
                                      raw=True)
@@ -154,6 +193,18 @@ class MuxNode(CabrigNode):
             self.mux.inputs.got("state")
             return self.mux.refuse_input("state", exc)
         self.mux.state(stamp, now)
+        if not self.hosted:
+            return
+        # the hosted controllers answer the state as their own nodes would (answer.py), on this
+        # node's clock; the mux takes each command at once, then they publish it
+        now_ns = self.get_clock().now().nanoseconds
+        answers = [(c, c.answer(data, now_ns)) for c in self.hosted]
+        for c, a in answers:
+            if a is not None:
+                self.mux.command(c.preset, a.stamp_ns, *checked_effort(a.forces), now)
+        for c, a in answers:
+            if a is not None:
+                c.pub.publish(a.data)
 
     def _on_command(self, name: str, data: bytes) -> None:
         now = time.monotonic()
@@ -187,10 +238,10 @@ class MuxNode(CabrigNode):
     def _forward(self, stamp: int, effort) -> None:
         if self._cmd_pub is None:
             return  # not offered yet: no plant steps on it
-        out = self._out
-        out.header.stamp.sec, out.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
-        out.effort = effort
-        self._cmd_pub.publish(out)
+        m = self._out
+        m.parts[m.stamp] = stamp_bytes(stamp)
+        m.parts[self._out_effort] = _EFFORT.pack(*effort)
+        self._cmd_pub.publish(m.data())
 
     def _announce(self, name: str) -> None:
         self._active_pub.publish(String(data=name))
@@ -210,6 +261,8 @@ class MuxNode(CabrigNode):
         self.diag.values.pop("refused", None)  # an event, not a lasting value
 
     def _has_publisher(self, name: str) -> bool:
+        if any(c.preset == name for c in self.hosted):
+            return True
         return self.count_publishers(names.controller_command_topic(name)) > 0
 
     # ---- set-up -----------------------------------------------------------------------

@@ -12,16 +12,15 @@ of the family is a ROS parameter (default from the preset), validated at start a
 
 import sys
 
-import numpy as np
 from sensor_msgs.msg import JointState
 
-from cabrig_common import msgs, names, qos
+from cabrig_common import names, qos
 from cabrig_common.diagnostics import OK, WARN, Diagnostics
 from cabrig_common.node_runner import CabrigNode, run
 from cabrig_common.params import ConfigError, Param, ParamSet, in_range, one_of
-from cabrig_common.plausibility import ClockGate, Implausible, check_values
 from cabrig_common.vehicle import declare_vehicle
 
+from .answer import StateAnswerer, Unanswered
 from .laws import make_law
 from .presets import GAINS, LAYER_GAINS, PRESETS, presets_of
 
@@ -77,14 +76,20 @@ def preset_and_rename(argv) -> tuple[str | None, bool]:
 class ControllerNode(CabrigNode):
     """Answers each /cab/suspension/state with the law's forces, stamped like the state."""
 
-    def __init__(self, family: str, argv):
-        given, renamed = preset_and_rename(argv)
+    def __init__(self, family: str, argv, hosted: str | None = None):
+        """`hosted`: the preset of a controller hosted in another node's process (damper_mux
+        `hosted`): named after it, it does not subscribe to the state; its host calls
+        `answer` with each state it receives."""
+        given = hosted or preset_and_rename(argv)[0]
         preset = given or DEFAULT_PRESET[family]
         valid = presets_of(family)
         if preset not in valid:
             raise ConfigError(f"unknown {EXECUTABLE[family]} preset {preset!r}; "
                               f"valid: {', '.join(valid)}")
         super().__init__(preset)
+        if hosted and self.get_name() != hosted:
+            raise ConfigError(f"hosted controller {hosted} renamed to {self.get_name()!r} (a "
+                              "__node remap of the host process): host it under its own name")
         self.diag = Diagnostics(self)
         vehicle = declare_vehicle(self, ("cab.", "passive_damper.", "hardware."))
         try:
@@ -113,11 +118,14 @@ class ControllerNode(CabrigNode):
         self._last_reason = None  # the last problem reported (each new kind is reported once)
         self._degraded = False  # the last state was rejected: status WARN until one is answered
         sim = bool(self.get_parameter("use_sim_time").value)
-        self._gate = ClockGate(self.params.values["stamp_window"], sim)
+        self.answerer = StateAnswerer(self.law, self.params.values["stamp_window"], sim)
         topic = names.controller_command_topic(self.get_name())
         self.pub = self.create_publisher(JointState, topic, qos.STREAM)
-        self.create_subscription(JointState, names.STATE, self._on_state, qos.STREAM)
-        self.get_logger().info(f"{preset} ({PRESETS[preset].source}) -> {topic}; "
+        if not hosted:  # raw: decoded by the answerer as a hosted controller's states are
+            self.create_subscription(JointState, names.STATE, self._on_state, qos.STREAM,
+                                     raw=True)
+        where = " (hosted)" if hosted else ""
+        self.get_logger().info(f"{preset} ({PRESETS[preset].source}){where} -> {topic}; "
                                f"gains {self.law.gains}")
 
     def _apply(self, gains: dict) -> None:
@@ -127,7 +135,7 @@ class ControllerNode(CabrigNode):
 
     def _on_gains(self, changes: dict) -> None:
         if "stamp_window" in changes:
-            self._gate.window_s = changes.pop("stamp_window")
+            self.answerer.gate.window_s = changes.pop("stamp_window")
         if not changes:
             return
         self._apply(changes)
@@ -143,38 +151,29 @@ class ControllerNode(CabrigNode):
         else:
             self.diag.status(WARN, reason)
 
-    def _on_state(self, msg: JointState) -> None:
+    def _on_state(self, raw: bytes) -> None:
+        a = self.answer(raw, self.get_clock().now().nanoseconds)
+        if a is not None:
+            self.pub.publish(a.data)
+
+    def answer(self, raw: bytes, now_ns: int):
+        """The `answer.Answer` to the state in the CDR bytes `raw` (judged at `now_ns`, the
+        clock of the node that received it), to publish on `self.pub`; None when the state is
+        not answered (counted, reported)."""
         try:
-            fields = ("velocity", "position") if self.law.uses_stroke else ("velocity",)
-            state = msgs.read_joint_state(msg, names.STATE_NAMES, fields)
-            v = state["velocity"]
-            check_values("velocity", v)
-            stroke = None
-            if self.law.uses_stroke:
-                check_values("position", state["position"])
-                stroke = state["position"][:4] - state["position"][4:]
-            new_run = self._gate.check(msgs.to_ns(msg.header.stamp),
-                                       self.get_clock().now().nanoseconds)
-        except (msgs.InvalidMessage, Implausible) as exc:
-            kind = getattr(exc, "reason", None)
-            if kind:
-                self.diag.count(f"rejected_states.{kind}")
-            self._reject("rejected_states", f"state not answered: {exc}", kind)
-            return
-        if new_run:  # time went back (a new run): start the filters afresh
-            self.law.reset()
+            a = self.answerer.answer(raw, now_ns)
+        except Unanswered as exc:
+            if exc.kind:
+                self.diag.count(f"{exc.key}.{exc.kind}")
+            self._reject(exc.key, str(exc), exc.kind)
+            return None
+        if a.new_run:
             self.diag.count("resets")
-        forces = self.law.control(v[:4], v[4:], stroke)
-        if not np.all(np.isfinite(forces)):
-            self._reject("nonfinite_commands", f"law gave non-finite forces {forces.tolist()}")
-            return
-        out = JointState(name=list(names.CORNERS), effort=forces.tolist())
-        out.header.stamp = msg.header.stamp
-        self.pub.publish(out)
         self.diag.count("commands")
         if self._degraded:
             self._degraded = False
             self.diag.status(OK, f"running {self.preset}")
+        return a
 
 
 def _help(family: str) -> str:

@@ -31,6 +31,7 @@ class CabrigNode(Node):
     def __init__(self, name: str, **kwargs):
         super().__init__(name, **kwargs)
         self.exit_future = Future()
+        self.companions: list[Node] = []  # nodes it hosts in its process (run spins them too)
 
     def finish(self, code: int = 0) -> None:
         if not self.exit_future.done():
@@ -76,7 +77,8 @@ def run(node_factory, help_text: str, argv=None) -> int:
             node = node_factory()
         except ParameterException as exc:  # rclpy refused a parameter value
             raise ConfigError(f"invalid parameter: {exc}") from None
-        executor.add_node(node)
+        for n in (node, *node.companions):
+            executor.add_node(n)
         # rclpy 7.1.6's EventsExecutor never returns from spin() or from
         # spin_until_future_complete() without a timeout: spin in slices instead.
         while rclpy.ok() and not node.exit_future.done():
@@ -96,10 +98,11 @@ def run(node_factory, help_text: str, argv=None) -> int:
         code = 0
     finally:
         if node is not None:
-            close = getattr(node, "close", None)
-            if close:
-                close()
-            node.destroy_node()
+            for n in (node, *node.companions):
+                close = getattr(n, "close", None)
+                if close:
+                    close()
+                n.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
     return code

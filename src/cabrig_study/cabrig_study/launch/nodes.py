@@ -43,11 +43,15 @@ def commands(spec: RunSpec) -> list[NodeCommand]:
         common += ("--params-file", str(spec.params_file))
     mux = (*_p("controllers", _ros_list(spec.controllers)), *_p("initial", spec.select),
            *_p("fallback", spec.fallback))
+    standalone = spec.controllers if spec.standalone else ()
+    if not spec.standalone:   # the controller nodes in the mux's process
+        mux += _p("hosted", _ros_list(spec.controllers))
     road = _p("scenario", spec.scenario)
-    # Step 0 waits until every controller, the mux and the recorder subscribe to the state.
+    # Step 0 waits until every standalone controller, the mux and the recorder subscribe to
+    # the state.
     plant = (*_p("duration", f"{spec.duration:g}"), *_p("hardware_front", spec.hw_front),
              *_p("hardware_rear", spec.hw_rear), *_p("configuration", spec.configuration),
-             *_p("state_subscribers", len(spec.controllers) + 2))
+             *_p("state_subscribers", len(standalone) + 2))
     if spec.seed is not None:
         road += _p("seed", spec.seed)
     if spec.speed is not None:
@@ -64,6 +68,8 @@ def commands(spec: RunSpec) -> list[NodeCommand]:
     out = [NodeCommand("recorder", "comfort_eval", "bag_recorder_node", (*common, *recorder)),
            NodeCommand("damper_mux", "cab_controller", "damper_mux", (*common, *mux))]
     for name, exe in zip(spec.controllers, spec.executables, strict=True):
+        if name not in standalone:
+            continue
         out.append(NodeCommand(name, "cab_controller", exe,
                                (*common, "-r", f"__node:={name}", *_p("preset", name))))
     out.append(NodeCommand("road_rig", "road_rig", "road_rig_node", (*common, *road)))

@@ -23,11 +23,12 @@ usage: scripts/rig.sh --scenario S --controller NAME [--controller NAME ...] --b
 
 Starts the cabrig node graph for one run, each node as its own process (`ros2 run <pkg> <exe>`
 where a ros2 CLI with the cabrig packages exists, the console scripts otherwise): the bag
-recorder, the damper mux, one controller node per --controller (hot standby behind the mux),
-the road rig, controller_select (with --switch) and last the plant. Records every topic to the
-bag DIR, follows the run's progress on /diagnostics, stops every process it started (also on
-Ctrl-C / SIGTERM) and exits 0 when the run completed (the plant finished --duration and the
-recorder closed the bag). Hot standby: a controller (not the fallback) that dies while the
+recorder, the damper mux (hosting the controller node of each --controller in its process, hot
+standby behind it: one topic hop fewer per step), the road rig, controller_select (with
+--switch) and last the plant. Records every topic to the bag DIR, follows the run's progress
+on /diagnostics, stops every process it started (also on Ctrl-C / SIGTERM) and exits 0 when
+the run completed (the plant finished --duration and the recorder closed the bag). Hot
+standby with --standalone-controllers: a controller (not the fallback) that dies while the
 fallback runs is an event, listed with its time at the end and in DIR/logs/events.log; a dead
 plant, mux, recorder, road rig or fallback fails the run.
 
@@ -56,6 +57,9 @@ options:
                         driving for the lane changes, rig for every other scenario
   --params-file FILE    ROS parameters YAML passed to every node (vehicle overrides)
   --realtime            wall-clock run (400 Hz timers) instead of lockstep sim time
+  --standalone-controllers  each controller node its own process (as an external controller
+                        runs; a killed one is a hot-standby event) instead of hosted in the
+                        mux's process; the same numbers
   --step-timeout S      lockstep: wall s the plant waits for a step's command before the
                         dampers go fail-safe (plant step_timeout; the mux's command_timeout is
                         half of it); default 5, longer than the nodes' own 1 s so that a loaded
@@ -74,7 +78,7 @@ VALUED = ("--scenario", "--controller", "--select", "--fallback", "--switch", "-
           "--seed", "--speed", "--hardware", "--hardware-front", "--hardware-rear", "--bag",
           "--params-file", "--configuration", "--timeout", "--step-timeout")
 REPEATED = ("--controller", "--switch")
-FLAGS = ("--realtime", "--quiet")
+FLAGS = ("--realtime", "--quiet", "--standalone-controllers")
 
 
 class RigArgError(ValueError):
@@ -106,6 +110,7 @@ class RunSpec:
     step_timeout: float = DEFAULT_STEP_TIMEOUT   # s wall (lockstep)
     timeout: float = 0.0                         # s wall for the whole run
     quiet: bool = False
+    standalone: bool = False                     # controllers as processes, not hosted
 
     @property
     def executables(self) -> tuple[str, ...]:
@@ -266,7 +271,7 @@ def check(o: dict, scenarios: dict) -> RunSpec:
         realtime="--realtime" in o,
         step_timeout=float(o.get("--step-timeout", DEFAULT_STEP_TIMEOUT)),
         timeout=float(o["--timeout"]) if "--timeout" in o else 120.0 + 20.0 * duration,
-        quiet="--quiet" in o)
+        quiet="--quiet" in o, standalone="--standalone-controllers" in o)
 
 
 def scenario_durations() -> dict:
