@@ -52,9 +52,7 @@ class CpuSampler:
                         fields = f.read().rsplit(")", 1)[1].split()
                 except OSError:
                     continue
-                argv = procs.cmdline(pid)
-                label = next((os.path.basename(a) for a in argv[:2]
-                              if not os.path.basename(a).startswith("python")), "?")
+                label = self.cpu[pid][0] if pid in self.cpu else _comm(pid)
                 self.cpu[pid] = (label, (int(fields[11]) + int(fields[12])) / TICK)
 
     def stop(self) -> dict[str, float]:
@@ -64,6 +62,15 @@ class CpuSampler:
         for label, s in self.cpu.values():
             out[label] = out.get(label, 0.0) + s
         return out
+
+
+def _comm(pid: int) -> str:
+    """The process's name (a console script's, also for a node forked by the zygote)."""
+    try:
+        with open(f"/proc/{pid}/comm") as f:
+            return f.read().strip()
+    except OSError:
+        return "?"
 
 
 def log_times(log_dir: Path) -> dict[str, list[tuple[float, str]]]:

@@ -311,7 +311,9 @@ def rig_command(a, bag: Path) -> list[str]:
 
 
 def run(a) -> dict:
-    os.environ.update(ROS_DOMAIN_ID=str(a.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    # CABRIG_FORK=0: every node its own command line, by which `label` names it
+    os.environ.update(ROS_DOMAIN_ID=str(a.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                      CABRIG_FORK="0")
     dds.apply_network_defaults()
     tmp = None if a.bag else Path(tempfile.mkdtemp(prefix="soak_"))
     bag = a.bag or tmp / "bag"

@@ -98,7 +98,9 @@ def start(run: Run, domain: int) -> subprocess.Popen:
     with open(run.log, "w") as out:
         return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
                                 start_new_session=True,
-                                env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
+                                # CABRIG_FORK=0: every node its own command line (victims)
+                                env=dict(os.environ, ROS_DOMAIN_ID=str(domain),
+                                         CABRIG_FORK="0"))
 
 
 def drive(run: Run, rig: subprocess.Popen) -> None:

@@ -8,6 +8,7 @@ plant, the samples up to k + lookahead_steps. Realtime: a 400 Hz wall timer publ
 sample of the wall time since the node started, stamped with the wall clock.
 """
 
+import struct
 import sys
 import time
 
@@ -18,13 +19,15 @@ from sensor_msgs.msg import JointState
 
 from cabrig_common import diagnostics as dg
 from cabrig_common import names, qos
-from cabrig_common.msgs import joint_state, to_ns
+from cabrig_common.cdr import JointStateCdr, MalformedCdr, leading_stamp_ns, stamp_bytes
 from cabrig_common.node_runner import CabrigNode, main_for
 from cabrig_common.params import ConfigError, Param, ParamSet, in_range, one_of
 from cabrig_common.plausibility import Implausible, check_steps
 from cabrig_common.vehicle import declare_vehicle, load_vehicle
 
 from .scenarios import SAMPLE_BLOCK, SCENARIOS, build
+
+_F64 = struct.Struct("<d")
 
 VEHICLE_PREFIXES = ("chassis.", "axle_front.")
 # Options that come from the node's own parameters or the vehicle description, not per scenario.
@@ -100,6 +103,9 @@ class RoadRigNode(CabrigNode):
         self.lookahead = base["lookahead_steps"]
         self._pub_posts = self.create_publisher(JointState, names.ROAD_POSTS, qos.STREAM_HISTORY)
         self._pub_steer = self.create_publisher(JointState, names.STEERING, qos.STREAM_HISTORY)
+        # published as CDR bytes from templates (cabrig_common.cdr): stamp and values only
+        self._posts_msg = JointStateCdr("", names.POST_NAMES, ("position", "velocity"))
+        self._steer_msg = JointStateCdr("", names.STEERING_NAMES, ("position",))
         self.diag = dg.Diagnostics(self)
         for key, value in (("scenario", spec.name), ("seed", base["seed"]),
                            ("speed_mps", round(self.scenario.speed, 4)), ("mode", self.mode),
@@ -111,7 +117,8 @@ class RoadRigNode(CabrigNode):
         self._block = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.mode == "lockstep":
-            self.create_subscription(ClockMsg, names.CLOCK, self._on_clock, qos.STREAM)
+            self.create_subscription(ClockMsg, names.CLOCK, self._on_clock, qos.STREAM,
+                                     raw=True)
             self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
             self.started = False
             self.diag.status(dg.OK, "waiting for the plant (a /clock publisher subscribing "
@@ -151,8 +158,16 @@ class RoadRigNode(CabrigNode):
         return z[i], zdot[i], steer[i]
 
     def _publish(self, stamp_ns: int, z, zdot, steer) -> None:
-        self._pub_posts.publish(joint_state(names.POST_NAMES, stamp_ns, z, zdot))
-        self._pub_steer.publish(joint_state(names.STEERING_NAMES, stamp_ns, [steer]))
+        stamp = stamp_bytes(stamp_ns)
+        m = self._posts_msg
+        m.parts[m.stamp] = stamp
+        m.parts[m.values["position"]] = np.asarray(z, dtype="<f8").tobytes()
+        m.parts[m.values["velocity"]] = np.asarray(zdot, dtype="<f8").tobytes()
+        self._pub_posts.publish(m.data())
+        m = self._steer_msg
+        m.parts[m.stamp] = stamp
+        m.parts[m.values["position"]] = _F64.pack(steer)
+        self._pub_steer.publish(m.data())
         self.diag.count("samples_published")
 
     # ---- lockstep ------------------------------------------------------------------------
@@ -186,10 +201,14 @@ class RoadRigNode(CabrigNode):
             self.next_k = k + 1
         self.diag.set("lookahead", self.next_k - 1 - self.clock_k)
 
-    def _on_clock(self, msg) -> None:
-        ns = to_ns(msg.clock)
+    def _on_clock(self, raw: bytes) -> None:
         try:  # issue 14: the plant cannot be past the samples it was given
+            ns = leading_stamp_ns(raw)
             check_steps(ns - ns % names.DT_NS, 0, max(self.next_k, 0) + self.lookahead)
+        except MalformedCdr as exc:
+            self.diag.count("clock_refused.malformed")
+            self.get_logger().warning(f"/clock refused: {exc}", throttle_duration_sec=1.0)
+            return
         except Implausible as exc:
             self.diag.count(f"clock_refused.{exc.reason}")
             self.get_logger().warning(f"/clock refused: {exc}", throttle_duration_sec=1.0)

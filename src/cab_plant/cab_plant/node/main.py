@@ -59,14 +59,6 @@ class PlantNode(CabrigNode):
             )
         except (ValueError, KeyError, TypeError) as exc:
             raise ConfigError(f"the truck model refuses this configuration: {exc}") from exc
-        # load the model's compiled kernels now (on an installation that has never run them:
-        # compile them, ~30 s), not in the first step
-        t0 = time.monotonic()
-        still = RoadInput(np.zeros(4), np.zeros(4), 0.0)
-        self.model.step(np.zeros(4), still, still)
-        self.model.sensors()
-        self.model.reset()
-        self.get_logger().info(f"model kernels ready in {time.monotonic() - t0:.1f} s")
         self.lockstep = p["mode"] == "lockstep"
         self.diag = dg.Diagnostics(self)
         cov = imu_covariance(p["sensor_noise"])
@@ -119,6 +111,15 @@ class PlantNode(CabrigNode):
             f"{p['mode']} plant: hardware front {p['hardware_front']}, rear "
             f"{p['hardware_rear'] or p['hardware_front']}, running {until}"
         )
+        # load the model's compiled kernels now (on an installation that has never run them:
+        # compile them, ~30 s), not in the first step; after the topics are created, so that
+        # discovery matches the other nodes with this one meanwhile (issue 15)
+        t0 = time.monotonic()
+        still = RoadInput(np.zeros(4), np.zeros(4), 0.0)
+        self.model.step(np.zeros(4), still, still)
+        self.model.sensors()
+        self.model.reset()
+        self.get_logger().info(f"model kernels ready in {time.monotonic() - t0:.1f} s")
 
     def _refuse_vehicle_change(self, changes) -> SetParametersResult:
         bad = [c.name for c in changes if c.name in self._vehicle_keys]

@@ -114,8 +114,11 @@ def run_graph(spec: RunSpec, env: dict | None = None, out=sys.stdout, err=sys.st
     outcome = Outcome(0)
     t0 = time.monotonic()
     try:
-        for c in cmds:
-            procs.append(processes.NodeProcess(c, log_dir, env, ros2))
+        if processes.forking(env, ros2):
+            procs += processes.start_forked(cmds, log_dir, env)
+        else:
+            for c in cmds:
+                procs.append(processes.NodeProcess(c, log_dir, env, ros2))
         watch = _Watch(spec, procs, err)
         last_progress = t0
         while watch.plant.alive():
