@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import pytest
 from conftest import REPO, wait_for
 
+from cabrig_common import procs
 from cabrig_study.launch import processes
 from cabrig_study.launch.nodes import NodeCommand, commands
 from cabrig_study.launch.options import HelpRequested, RigArgError, parse, split
@@ -176,8 +177,12 @@ def test_interrupt_stops_every_node_and_closes_the_bag(ros_domain, tmp_path):
         plant_log = tmp_path / "bag.logs" / "plant.log"
         assert wait_for(lambda: plant_log.exists() and "inputs present" in plant_log.read_text(),
                         90)
-        nodes = _children(rig.pid)
-        assert len(nodes) == 5, nodes    # recorder, mux, passive, road rig, plant
+        nodes = procs.descendants(rig.pid)[1:]   # the zygote and the nodes it forked
+        names = sorted(_comm(p) for p in nodes)   # /proc/<pid>/comm: 15 characters at most
+        zygote = [n for n in names if n.startswith("python")]
+        assert len(zygote) == 1 and [n for n in names if n not in zygote] == [
+            "bag_recorder_no", "damper_mux", "plant_node", "road_rig_node"], names  # passive:
+        # hosted by the mux
         rig.send_signal(signal.SIGINT)
         out, _ = rig.communicate(timeout=90)
     finally:
@@ -190,6 +195,6 @@ def test_interrupt_stops_every_node_and_closes_the_bag(ros_domain, tmp_path):
     assert (bag / "metadata.yaml").is_file() and (bag / "logs" / "plant.log").is_file()
 
 
-def _children(pid):
-    with open(f"/proc/{pid}/task/{pid}/children") as f:
-        return [int(c) for c in f.read().split()]
+def _comm(pid):
+    with open(f"/proc/{pid}/comm") as f:
+        return f.read().strip()

@@ -162,8 +162,12 @@ class Zygote:
             return self._exited.get(pid)
 
     def wait(self, pid: int) -> None:
+        """Until node `pid` has ended; once every node has, until the zygote has too."""
         with self._cond:
             self._cond.wait_for(lambda: pid in self._exited)
+            last = all(n.pid in self._exited for n in self.nodes)
+        if last:
+            self.popen.wait()
 
 
 def start_forked(cmds: list[NodeCommand], log_dir: Path, env: dict) -> list[ForkedNode]:
