@@ -15,7 +15,6 @@ dampers (active hardware) and the chassis is taken as ground.
 """
 
 import numpy as np
-import scipy.linalg
 
 from .geometry import CabGeometry
 
@@ -45,6 +44,8 @@ def cab_model(geom: CabGeometry, damped: bool = False) -> tuple[np.ndarray, np.n
 
 def lqr_gain(A, B, Q, R) -> tuple[np.ndarray, np.ndarray]:
     """G = R^-1 B' S (eq 2.67) with S the stabilising solution of the Riccati equation 2.68."""
+    import scipy.linalg  # here: scipy's import (~0.3 s) only where an LQR is designed
+
     S = scipy.linalg.solve_continuous_are(A, B, Q, R)
     G = np.linalg.solve(R, B.T @ S)
     return G, S

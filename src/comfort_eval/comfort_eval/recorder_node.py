@@ -65,6 +65,7 @@ START_TOPICS = (names.STATE, names.ROAD_POSTS, names.STEERING, names.DAMPER_COMM
 # published transient local (qos.LATCHED, qos.STREAM_HISTORY): subscribed so from the start
 LATCHED_TOPICS = {names.CONTROLLER_ACTIVE, names.ROAD_POSTS, names.STEERING}
 GRAPH_PERIOD = 0.25  # s wall: topic discovery, QoS adaptation, progress publisher readiness
+START_PERIOD = 0.05  # s wall: the same until the progress publisher exists (start-up)
 FLUSH_AFTER = 1.0  # s wall: an open chunk older than this is flushed (SIGKILL safety)
 DRAIN_IDLE = 0.2  # s wall without a message after a stop signal: the queues are empty
 DRAIN_MAX = 3.0  # s wall: close after a stop signal at the latest (data may still stream)
@@ -194,7 +195,7 @@ class BagRecorderNode(CabrigNode):
             if topic in names.RECORDED_TOPICS:
                 self._subscribe(topic, names.RECORDED_TOPICS[topic])
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._graph_timer = self.create_timer(GRAPH_PERIOD, self._on_graph, clock=steady)
+        self._graph_timer = self.create_timer(START_PERIOD, self._on_graph, clock=steady)
         self.get_logger().info(f"recording into {writer.path} ({len(self.subs)} topics so far)")
         self._on_graph()
 
@@ -343,6 +344,7 @@ class BagRecorderNode(CabrigNode):
                 if self.count_publishers(topic):
                     self.recording.expect(topic)
             self.progress_pub = self.create_publisher(ClockMsg, names.RECORDER_PROGRESS, qos.EVENTS)
+            self._graph_timer.timer_period_ns = round(GRAPH_PERIOD * 1e9)  # its steady pace
             self.get_logger().info(f"subscribed and matched; progress on {names.RECORDER_PROGRESS}")
 
     # -- progress and flushing ----------------------------------------------------------

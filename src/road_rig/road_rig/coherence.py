@@ -12,11 +12,12 @@ K1 the modified Bessel function of the second kind of order 1; rho(0) = 1, and r
 """
 
 import numpy as np
-from scipy.special import k1
 
 
 def isotropic(n, track_width: float) -> np.ndarray:
     """rho(n) of the isotropic w = 2 road for tracks `track_width` m apart; n in cycles/m."""
+    from scipy.special import k1  # here: scipy's import only where a road is generated
+
     u = 2.0 * np.pi * np.abs(np.asarray(n, dtype=float)) * track_width
     out = np.ones_like(u)
     pos = u > 0

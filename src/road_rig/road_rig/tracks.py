@@ -11,7 +11,6 @@ front tracks delayed by exactly L / v. Post order: fl, fr, rl, rr.
 """
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 
 def envelope(z: np.ndarray, dx: float, length: float) -> np.ndarray:
@@ -35,6 +34,8 @@ class RoadTracks:
         self.length = dx * z_left.size
         self.x = np.arange(z_left.size) * dx
         xs = np.append(self.x, self.length)
+        from scipy.interpolate import CubicSpline  # here: only scenarios with tracks pay it
+
         self._splines = [
             CubicSpline(xs, np.append(z, z[0]), bc_type="periodic") for z in (z_left, z_right)
         ]

@@ -34,6 +34,7 @@ from cabrig_common.vehicle import declare_vehicle
 
 WATCHDOG_S = 0.01  # s (wall): how often timeouts, start-up and the end are checked
 WARN_EVERY_S = 1.0  # s (wall): at most one warning per kind of refused input
+_NO_PROGRESS = f"a publisher of {names.RECORDER_PROGRESS}"
 
 
 class PlantNode(CabrigNode):
@@ -207,7 +208,7 @@ class PlantNode(CabrigNode):
             missing.append(f"{want - subscribers} more subscriber(s) of {names.STATE}")
         if self._progress_sub is not None:  # lossless: every subscriber gets step 0
             if self._progress_sub.get_publisher_count() == 0:
-                missing.append(f"a publisher of {names.RECORDER_PROGRESS}")
+                missing.append(_NO_PROGRESS)
             missing += self.out.unmatched(self)
         return missing
 
@@ -221,13 +222,18 @@ class PlantNode(CabrigNode):
 
     def _check_start(self, now: float) -> None:
         missing = self._start_problems()
-        if missing:
+        # the settle is for the readers of the plant's topics (the mux and controllers are
+        # volatile); the recorder checks its own before it offers progress: the two overlap
+        if [m for m in missing if m != _NO_PROGRESS]:
             self._ready_since = None
             self._report_waiting(now, missing)
             return
         if self._ready_since is None:
             self._ready_since = now
-        if now - self._ready_since < qos.MATCH_SETTLE_S:   # controllers and mux are volatile
+        if missing:
+            self._report_waiting(now, missing)
+            return
+        if now - self._ready_since < qos.MATCH_SETTLE_S:
             return
         self._rate_ref = (now, 0, time.process_time())
         self.plant.start()
