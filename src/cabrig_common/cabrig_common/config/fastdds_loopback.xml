@@ -36,6 +36,21 @@
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
+          <!-- start-up (issue 15): a new participant announces itself 40 times every 50 ms
+               (instead of 5 times every 100 ms), then every second (instead of 3 s), so that
+               nodes started a second or two apart (imports) discover each other at once on
+               loopback, not at the next announcement 3 s later -->
+          <discovery_config>
+            <initialAnnouncements>
+              <count>40</count>
+              <period>
+                <nanosec>50000000</nanosec>
+              </period>
+            </initialAnnouncements>
+            <leaseAnnouncement>
+              <sec>1</sec>
+            </leaseAnnouncement>
+          </discovery_config>
           <!-- discovery: unicast on 127.0.0.1 only, no multicast (an explicit unicast list keeps
                Fast DDS from adding its default multicast locator 239.255.0.1) -->
           <metatrafficUnicastLocatorList>
