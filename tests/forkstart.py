@@ -14,25 +14,15 @@ import signal
 import sys
 import tempfile
 import time
-import traceback
 from importlib.metadata import entry_points
+
+from cabrig_study.launch.zygote import run_script
 
 
 def child(main, argv: list[str], out_fd: int) -> None:
     os.dup2(out_fd, 1)
     os.dup2(out_fd, 2)
-    sys.argv = argv
-    code = 0
-    try:
-        main(argv)
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-    except BaseException:  # as the interpreter reports it for a console script
-        traceback.print_exc()
-        code = 1
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+    os._exit(run_script(lambda: main(argv), argv))
 
 
 def run(commands: list[list[str]], timeout: float) -> list[tuple[int, str]]:

@@ -198,3 +198,20 @@ def test_interrupt_stops_every_node_and_closes_the_bag(ros_domain, tmp_path):
 def _comm(pid):
     with open(f"/proc/{pid}/comm") as f:
         return f.read().strip()
+
+
+def test_forked_nodes_report_their_exit_and_log(ros_domain, tmp_path):
+    """Nodes forked by the zygote: each exit status arrives (as Popen's), each node's output is
+    in its log, the zygote ends after the last; CABRIG_FORK=0 or a ros2 CLI: no forking."""
+    cmds = [NodeCommand("mux", "cab_controller", "damper_mux", ("-p", "controllers:=5")),
+            NodeCommand("ctl", "cab_controller", "passive_controller", ("-p", "preset:=lqr_q1"))]
+    nodes = processes.start_forked(cmds, tmp_path, dict(os.environ))
+    assert [n.label for n in nodes] == ["mux", "ctl"] and len({n.pid for n in nodes}) == 2
+    for n in nodes:
+        n.wait()
+        assert n.returncode == 2 and not n.alive()
+    assert "error: invalid parameters" in (tmp_path / "mux.log").read_text()
+    assert "unknown passive_controller preset 'lqr_q1'" in (tmp_path / "ctl.log").read_text()
+    assert nodes[0]._zygote.popen.returncode == 0
+    assert processes.forking({}, False) and not processes.forking({"CABRIG_FORK": "0"}, False)
+    assert not processes.forking({}, True)

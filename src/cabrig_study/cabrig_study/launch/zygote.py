@@ -43,10 +43,16 @@ def _child(entry, argv: list[str], log: str) -> None:
     os.dup2(fd, 2)
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    os._exit(run_script(lambda: entry.load()(argv), argv))
+
+
+def run_script(main, argv: list[str]) -> int:
+    """Run a console script's `main()` in this (forked) process as the interpreter would run
+    the script with `argv`: its exit status (an uncaught exception: a traceback, 1)."""
     sys.argv = argv
     code = 0
     try:
-        entry.load()(argv)
+        main()
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except BaseException:  # as the interpreter reports it for a console script
@@ -54,7 +60,7 @@ def _child(entry, argv: list[str], log: str) -> None:
         code = 1
     sys.stdout.flush()
     sys.stderr.flush()
-    os._exit(code)
+    return code
 
 
 def serve(request: dict, out) -> int:
