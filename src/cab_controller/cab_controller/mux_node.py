@@ -169,7 +169,7 @@ class MuxNode(CabrigNode):
             first_command_timeout=fixed["startup_wait"], forward=self._forward,
             announce=self._announce, report=self._report, has_publisher=self._has_publisher,
             stamp_clock=time.time_ns)
-        for name in set(controllers) - set(hosted):
+        for name in [n for n in controllers if n not in hosted]:
             self.create_subscription(JointState, names.controller_command_topic(name),
                                      lambda data, n=name: self._on_command(n, data), qos.STREAM,
                                      raw=True)
@@ -191,12 +191,16 @@ class MuxNode(CabrigNode):
             stamp = raw_stamp_ns(data)
         except Implausible as exc:
             self.mux.inputs.got("state")
-            return self.mux.refuse_input("state", exc)
-        self.mux.state(stamp, now)
-        if not self.hosted:
-            return
-        # the hosted controllers answer the state as their own nodes would (answer.py), on this
-        # node's clock; the mux takes each command at once, then they publish it
+            self.mux.refuse_input("state", exc)
+        else:
+            self.mux.state(stamp, now)
+        if self.hosted:
+            self._answer_hosted(data, now)
+
+    def _answer_hosted(self, data: bytes, now: float) -> None:
+        """The hosted controllers answer the state as their own nodes would (answer.py; every
+        state, judged on this node's clock); the mux takes each command at once, then they
+        publish it."""
         now_ns = self.get_clock().now().nanoseconds
         answers = [(c, c.answer(data, now_ns)) for c in self.hosted]
         for c, a in answers:
