@@ -9,8 +9,9 @@ message rate of the default one); `CABRIG_EXECUTOR=single` switches back to the
 SingleThreadedExecutor. Before `rclpy.init` it applies cabrig's DDS network default (the
 loopback profile unless the user chose otherwise, `cabrig_common.dds`; a bad choice is an
 `error: ...`, exit 2). Nodes a node hosts in its process (`CabrigNode.companions`, e.g.
-damper_mux's hosted controllers) are spun, closed and destroyed with it. Never call the EventsExecutor's spin() without a timeout (rclpy 7.1.6
-hangs there); spin in slices as `run` does.
+damper_mux's hosted controllers) are spun, closed and destroyed with it. Never call the
+EventsExecutor's spin() without a timeout (rclpy 7.1.6 hangs there); spin in slices as `run`
+does.
 """
 
 import os
