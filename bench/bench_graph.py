@@ -52,7 +52,9 @@ class CpuSampler:
                         fields = f.read().rsplit(")", 1)[1].split()
                 except OSError:
                     continue
-                label = self.cpu[pid][0] if pid in self.cpu else _comm(pid)
+                label = _comm(pid)  # each time: a forked node renames itself after its fork
+                if label == "?" and pid in self.cpu:
+                    label = self.cpu[pid][0]
                 self.cpu[pid] = (label, (int(fields[11]) + int(fields[12])) / TICK)
 
     def stop(self) -> dict[str, float]:
