@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import pytest
 from conftest import REPO, wait_for
 
+from cabrig_common import procs
 from cabrig_study.launch import processes
 from cabrig_study.launch.nodes import NodeCommand, commands
 from cabrig_study.launch.options import HelpRequested, RigArgError, parse, split
@@ -83,7 +84,8 @@ def test_every_problem_at_once(tmp_path):
 
 
 def test_node_command_lines(tmp_path):
-    s = _spec(tmp_path, "--switch", "5:passive", "--seed", "3", "--speed", "15")
+    s = _spec(tmp_path, "--switch", "5:passive", "--seed", "3", "--speed", "15",
+              "--standalone-controllers")
     cmds = commands(s)
     assert [c.label for c in cmds] == ["recorder", "damper_mux", "skyhook_semi_c5", "passive",
                                        "road_rig", "controller_select", "plant"]
@@ -104,6 +106,18 @@ def test_node_command_lines(tmp_path):
             "-p configuration:=rig -p state_subscribers:=4 -p speed:=15 -p step_timeout:=5 "
             "-p wait_for_recorder:=true") in by["plant"]
     assert cmds[-1].argv(True)[:4] == ["ros2", "run", "cab_plant", "plant_node"]
+
+
+def test_controllers_hosted_in_the_mux_by_default(tmp_path):
+    cmds = commands(_spec(tmp_path, "--switch", "5:passive"))
+    assert [c.label for c in cmds] == ["recorder", "damper_mux", "road_rig", "controller_select",
+                                       "plant"]
+    by = {c.label: " ".join(c.argv(False)) for c in cmds}
+    assert ("-p controllers:=['skyhook_semi_c5', 'passive'] -p initial:=skyhook_semi_c5 "
+            "-p fallback:=passive -p hosted:=['skyhook_semi_c5', 'passive']") in by["damper_mux"]
+    assert "-p state_subscribers:=2 " in by["plant"]  # the mux and the recorder
+    # the recorder still waits for (and records) each controller's command topic
+    assert "'/cab/controllers/passive/command'" in by["recorder"]
 
 
 def test_realtime_command_lines(tmp_path):
@@ -164,8 +178,12 @@ def test_interrupt_stops_every_node_and_closes_the_bag(ros_domain, tmp_path):
         plant_log = tmp_path / "bag.logs" / "plant.log"
         assert wait_for(lambda: plant_log.exists() and "inputs present" in plant_log.read_text(),
                         90)
-        nodes = _children(rig.pid)
-        assert len(nodes) == 5, nodes    # recorder, mux, passive, road rig, plant
+        nodes = procs.descendants(rig.pid)[1:]   # the zygote and the nodes it forked
+        names = sorted(_comm(p) for p in nodes)   # /proc/<pid>/comm: 15 characters at most
+        zygote = [n for n in names if n.startswith("python")]
+        assert len(zygote) == 1 and [n for n in names if n not in zygote] == [
+            "bag_recorder_no", "damper_mux", "plant_node", "road_rig_node"], names  # passive:
+        # hosted by the mux
         rig.send_signal(signal.SIGINT)
         out, _ = rig.communicate(timeout=90)
     finally:
@@ -178,6 +196,23 @@ def test_interrupt_stops_every_node_and_closes_the_bag(ros_domain, tmp_path):
     assert (bag / "metadata.yaml").is_file() and (bag / "logs" / "plant.log").is_file()
 
 
-def _children(pid):
-    with open(f"/proc/{pid}/task/{pid}/children") as f:
-        return [int(c) for c in f.read().split()]
+def _comm(pid):
+    with open(f"/proc/{pid}/comm") as f:
+        return f.read().strip()
+
+
+def test_forked_nodes_report_their_exit_and_log(ros_domain, tmp_path):
+    """Nodes forked by the zygote: each exit status arrives (as Popen's), each node's output is
+    in its log, the zygote ends after the last; CABRIG_FORK=0 or a ros2 CLI: no forking."""
+    cmds = [NodeCommand("mux", "cab_controller", "damper_mux", ("-p", "controllers:=5")),
+            NodeCommand("ctl", "cab_controller", "passive_controller", ("-p", "preset:=lqr_q1"))]
+    nodes = processes.start_forked(cmds, tmp_path, dict(os.environ))
+    assert [n.label for n in nodes] == ["mux", "ctl"] and len({n.pid for n in nodes}) == 2
+    for n in nodes:
+        n.wait()
+        assert n.returncode == 2 and not n.alive()
+    assert "error: invalid parameters" in (tmp_path / "mux.log").read_text()
+    assert "unknown passive_controller preset 'lqr_q1'" in (tmp_path / "ctl.log").read_text()
+    assert nodes[0]._zygote.popen.returncode == 0
+    assert processes.forking({}, False) and not processes.forking({"CABRIG_FORK": "0"}, False)
+    assert not processes.forking({}, True)

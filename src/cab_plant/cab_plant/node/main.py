@@ -34,6 +34,7 @@ from cabrig_common.vehicle import declare_vehicle
 
 WATCHDOG_S = 0.01  # s (wall): how often timeouts, start-up and the end are checked
 WARN_EVERY_S = 1.0  # s (wall): at most one warning per kind of refused input
+_NO_PROGRESS = f"a publisher of {names.RECORDER_PROGRESS}"
 
 
 class PlantNode(CabrigNode):
@@ -59,14 +60,6 @@ class PlantNode(CabrigNode):
             )
         except (ValueError, KeyError, TypeError) as exc:
             raise ConfigError(f"the truck model refuses this configuration: {exc}") from exc
-        # load the model's compiled kernels now (on an installation that has never run them:
-        # compile them, ~30 s), not in the first step
-        t0 = time.monotonic()
-        still = RoadInput(np.zeros(4), np.zeros(4), 0.0)
-        self.model.step(np.zeros(4), still, still)
-        self.model.sensors()
-        self.model.reset()
-        self.get_logger().info(f"model kernels ready in {time.monotonic() - t0:.1f} s")
         self.lockstep = p["mode"] == "lockstep"
         self.diag = dg.Diagnostics(self)
         cov = imu_covariance(p["sensor_noise"])
@@ -119,6 +112,15 @@ class PlantNode(CabrigNode):
             f"{p['mode']} plant: hardware front {p['hardware_front']}, rear "
             f"{p['hardware_rear'] or p['hardware_front']}, running {until}"
         )
+        # load the model's compiled kernels now (on an installation that has never run them:
+        # compile them, ~30 s), not in the first step; after the topics are created, so that
+        # discovery matches the other nodes with this one meanwhile (issue 15)
+        t0 = time.monotonic()
+        still = RoadInput(np.zeros(4), np.zeros(4), 0.0)
+        self.model.step(np.zeros(4), still, still)
+        self.model.sensors()
+        self.model.reset()
+        self.get_logger().info(f"model kernels ready in {time.monotonic() - t0:.1f} s")
 
     def _refuse_vehicle_change(self, changes) -> SetParametersResult:
         bad = [c.name for c in changes if c.name in self._vehicle_keys]
@@ -206,7 +208,7 @@ class PlantNode(CabrigNode):
             missing.append(f"{want - subscribers} more subscriber(s) of {names.STATE}")
         if self._progress_sub is not None:  # lossless: every subscriber gets step 0
             if self._progress_sub.get_publisher_count() == 0:
-                missing.append(f"a publisher of {names.RECORDER_PROGRESS}")
+                missing.append(_NO_PROGRESS)
             missing += self.out.unmatched(self)
         return missing
 
@@ -220,13 +222,18 @@ class PlantNode(CabrigNode):
 
     def _check_start(self, now: float) -> None:
         missing = self._start_problems()
-        if missing:
+        # the settle is for the readers of the plant's topics (the mux and controllers are
+        # volatile); the recorder checks its own before it offers progress: the two overlap
+        if [m for m in missing if m != _NO_PROGRESS]:
             self._ready_since = None
             self._report_waiting(now, missing)
             return
         if self._ready_since is None:
             self._ready_since = now
-        if now - self._ready_since < qos.MATCH_SETTLE_S:   # controllers and mux are volatile
+        if missing:
+            self._report_waiting(now, missing)
+            return
+        if now - self._ready_since < qos.MATCH_SETTLE_S:
             return
         self._rate_ref = (now, 0, time.process_time())
         self.plant.start()
