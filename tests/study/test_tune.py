@@ -39,6 +39,70 @@ def test_bad_input_refused_before_any_trial(tmp_path, capsys, args, message):
     assert not (out / "runs.jsonl").exists()
 
 
+@pytest.mark.parametrize("args, message", [
+    (["--train-seeds", "1-3", "--val-seeds", "3-4"], "validation seeds [3] are training seeds"),
+    (["--constraint", "long_dip:speed"], "unknown metric(s) speed"),
+    (["--constraint", "nowhere:av"], "unknown scenario 'nowhere'"),
+    (["--constraint", "long_dip"], "expected SCENARIO:METRIC"),
+])
+def test_bad_seeds_and_constraints_refused(tmp_path, capsys, args, message):
+    out = tmp_path / "t"
+    assert tune.main([*TINY[:4], *args, "--out", str(out), "--trials", "1"]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("text", ["0", "5-3", "1,1", "a-b", "-2"])
+def test_bad_seed_lists_are_argparse_errors(tmp_path, text):
+    with pytest.raises(SystemExit) as exc:
+        tune.main([*TINY[:4], "--train-seeds", text, "--out", str(tmp_path / "t")])
+    assert exc.value.code == 2
+
+
+def test_realistic_sensors_constraint_cases_and_the_dav_objective(tmp_path):
+    from cabrig_study.grid import case_of
+    from cabrig_study.runstore import RunStore
+    from comfort_eval.stats import paired_change
+
+    out = tmp_path / "t"
+    assert tune.main(["--preset", "skyhook_semi_c5", "--gain", "c_sky=500:20000:log",
+                      "--road", "less", "--train-seeds", "101-102", "--val-seeds", "5-5",
+                      "--duration", "0.5", "--workers", "1", "--no-progress",
+                      "--sensors", "realistic", "--objective", "dav",
+                      "--constraint", "long_dip:av,end_stop", "--enqueue-preset",
+                      "--validate-chosen", "--sampler-seed", "2", "--trials", "3",
+                      "--force-limit", "1e5", "--out", str(out)]) == 0
+    study = optuna.load_study(study_name="tune_skyhook_semi_c5",
+                              storage=f"sqlite:///{out / 'optuna.db'}")
+    trials = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
+    assert len(trials) == 3 and trials[0].params == {"c_sky": 5000.0}  # the preset's own
+    store = RunStore(out / "runs.jsonl")
+    sensors = {"sensor_noise": 0.05, "sensor_latency_steps": 2}
+
+    def run(scenario, seed, preset, gains, duration):
+        case = case_of(scenario, seed, None, duration, preset, gains, None, sensors)
+        assert case.noise_seed == seed
+        return store.run(case)
+
+    for t in trials:  # every objective and constraint again from the stored runs
+        mine = [run("less", s, "skyhook_semi_c5", t.params, 0.5)["av"] for s in (101, 102)]
+        base = [run("less", s, "passive", {}, 0.5)["av"] for s in (101, 102)]
+        assert t.values[0] == pytest.approx(paired_change(mine, base).mean, rel=1e-12)
+        dip, dip_p = (run("long_dip", 101, p, g, None) for p, g in
+                      (("skyhook_semi_c5", t.params), ("passive", {})))
+        want = [(dip["av"] - dip_p["av"]) / dip_p["av"],
+                (dip["end_stops"]["max_force_n"] - dip_p["end_stops"]["max_force_n"])
+                / max(dip_p["end_stops"]["max_force_n"], 1.0)]
+        assert t.user_attrs["constraints"][2:] == pytest.approx(want, rel=1e-12)
+    doc = json.loads((out / "tune_report.json").read_text())
+    ok = [t for t in study.best_trials if all(c <= 0 for c in t.user_attrs["constraints"])]
+    assert doc["chosen"]["trial"] == min(ok, key=lambda t: t.values[0]).number
+    assert [r["validation"] is not None for r in doc["pareto"]] == \
+        [r["trial"] == doc["chosen"]["trial"] for r in doc["pareto"]]
+    assert run("less", 5, "skyhook_semi_c5", doc["chosen"]["gains"], 0.5)["av"] == \
+        doc["chosen"]["validation"]["av"]["mean"]
+
+
 def test_resumes_its_sqlite_study_and_writes_the_chosen_preset(tmp_path, capsys):
     out = tmp_path / "t"
     assert tune.main([*TINY, "--out", str(out), "--trials", "2", "--no-report"]) == 0

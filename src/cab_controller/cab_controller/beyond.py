@@ -47,6 +47,7 @@ def layered(preset: Preset, vehicle: dict, make_base) -> Law:
     """The preset's law, wrapped in its layers; make_base(gains) builds the bare law."""
     from .adaptive import AdaptiveLayer
     from .layers import StrokeLayer, ValveLagLayer
+    from .roll import RollLayer
 
     gains = dict(preset.gains)
     own = set(GAINS[preset.family])
@@ -59,6 +60,9 @@ def layered(preset: Preset, vehicle: dict, make_base) -> Law:
                                 mine)
         elif layer == "stroke":
             law = StrokeLayer(law, mine)
+        elif layer == "roll":
+            law = RollLayer(law, CabGeometry.from_vehicle(vehicle), Valve.from_vehicle(vehicle),
+                            mine)
         elif layer == "valve_lag":
             g = CabGeometry.from_vehicle(vehicle)
             law = ValveLagLayer(law, Valve.from_vehicle(vehicle), [g.c_f, g.c_f, g.c_r, g.c_r],

@@ -81,6 +81,15 @@ LAYER_GAINS: Mapping[str, Mapping[str, GainSpec]] = MappingProxyType({
         "k_barrier": GainSpec("stroke layer: potential-barrier stiffness k (F = k (|s| - s_on)^2 "
                               "toward centre), N/m^2; active hardware only"),
     },
+    "roll": {
+        "roll_c": GainSpec("roll layer: roll skyhook damping of the moment added, N m s/rad"),
+        "roll_on": GainSpec("roll layer: low-passed |roll rate| where the moment starts, rad/s",
+                            False, 10.0),
+        "roll_band": GainSpec("roll layer: |roll rate| above roll_on of the full moment, rad/s",
+                              True, 10.0),
+        "roll_hz": GainSpec("roll layer: corner of the roll-rate low-pass of the trigger, Hz",
+                            True, 50.0),
+    },
     "valve_lag": {
         "tau_valve": GainSpec("valve-lag compensation: the valve time constant modelled, s",
                               True, 1.0),

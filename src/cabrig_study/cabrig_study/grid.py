@@ -84,11 +84,14 @@ def check_gains(preset: str, gains, vehicle: dict | None = None) -> list[str]:
     return [f"{preset}: {e}" for n, v in gains if (e := law.check_gain(n, v))]
 
 
-def case_of(road: str, seed: int, speed, duration: float, preset: str, gains: dict,
-            hardware) -> Case:
-    """The engine case of one run (hardware None: rig.sh's default for the preset)."""
+def case_of(road: str, seed: int, speed, duration: float | None, preset: str, gains: dict,
+            hardware, sensors: dict | None = None) -> Case:
+    """The engine case of one run (hardware None: rig.sh's default for the preset; duration
+    None: the scenario's); sensors: plant_node's sensor_noise / sensor_latency_steps (default
+    exact), their noise seeded with the road's seed."""
     return Case(scenario=road, preset=preset, seed=seed, speed=speed, duration=duration,
-                gains=dict(gains), hardware=hardware)
+                gains=dict(gains), hardware=hardware, **(sensors or {}),
+                noise_seed=seed if sensors else 0)
 
 
 @dataclass(frozen=True)

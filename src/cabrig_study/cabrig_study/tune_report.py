@@ -1,12 +1,13 @@
 """The tuning's result: the Pareto set on the held-out validation seeds, the chosen trade-off as a
 preset parameters file, a report (JSON, markdown table on stdout) and a plot.
 
-Validated: the Pareto trials within the choice's limits (the candidates; all of them with
---validate-all). The choice (documented in docs/tuning.md): among the Pareto-optimal trials
-(three objectives on the training seeds), those whose peak actuator force is at most the force
-limit and whose peak end-stop force is at most passive's on the same training runs; of these
-the one with the lowest training mean av. It is chosen on the training seeds only; the
-validation numbers report it.
+Validated: the feasible Pareto trials (the candidates; all of them with --validate-all, the
+chosen one alone with --validate-chosen). The choice (documented in docs/tuning.md): among the
+Pareto-optimal trials (three objectives on the training seeds), the feasible ones (every
+constraint <= 0: peak actuator force at most the force limit, peak end-stop force at most
+passive's on the same training runs, the constraint cases' metrics at most passive's); of
+these the one with the lowest first objective (mean av or mean Δav). It is chosen on the
+training seeds only; the validation numbers report it.
 """
 
 import json
@@ -37,11 +38,22 @@ def _validation(val: list, passive_val: list) -> dict:
 
 
 def _row(trial, feasible: bool, validation: dict | None) -> dict:
+    a = trial.user_attrs
     return {"trial": trial.number, "gains": dict(trial.params), "feasible": feasible,
-            "train": {"av_mean": trial.values[0], "end_stop_peak_n": trial.values[1],
-                      "actuator_peak_n": trial.values[2],
-                      "delta_av_pct": trial.user_attrs.get("delta_av_pct")},
+            "train": {"objective": trial.values[0], "av_mean": a.get("av_mean", trial.values[0]),
+                      "end_stop_peak_n": trial.values[1], "actuator_peak_n": trial.values[2],
+                      "delta_av_pct": a.get("delta_av_pct"),
+                      "constraint_cases": a.get("constraint_cases")},
             "validation": validation}
+
+
+def feasible(trial, limits: tuple) -> bool:
+    """Every constraint of the trial <= 0 (a trial of a study without them: within the force
+    limit and passive's end-stop peak)."""
+    c = trial.user_attrs.get("constraints")
+    if c is not None:
+        return all(v <= 0 for v in c)
+    return trial.values[2] <= limits[0] and trial.values[1] <= limits[1]
 
 
 def _table(rows: list, chosen) -> str:
@@ -66,7 +78,7 @@ def _table(rows: list, chosen) -> str:
     return head + "\n".join(lines)
 
 
-def _plot(path: Path, trials: list, rows: list, chosen, limits: tuple) -> None:
+def _plot(path: Path, trials: list, rows: list, chosen, limits: tuple, dav: bool) -> None:
     pareto = {r["trial"] for r in rows}
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, k, lim, label in ((axes[0], 2, limits[0], "peak actuator force [N]"),
@@ -79,15 +91,16 @@ def _plot(path: Path, trials: list, rows: list, chosen, limits: tuple) -> None:
                    label="Pareto set (training)")
         vk = "actuator_peak_n" if k == 2 else "end_stop_peak_n"
         checked = [r["validation"] for r in rows if r["validation"]]
-        ax.scatter([v[vk] for v in checked], [v["av"]["mean"] for v in checked], s=22,
+        ax.scatter([v[vk] for v in checked],
+                   [v["delta_av_pct"]["mean"] if dav else v["av"]["mean"] for v in checked], s=22,
                    facecolors="none",
                    edgecolors="C1", label="Pareto set (validation seeds)")
         if chosen is not None:
-            ax.scatter([chosen["train"][vk]], [chosen["train"]["av_mean"]], marker="*", s=160,
+            ax.scatter([chosen["train"][vk]], [chosen["train"]["objective"]], marker="*", s=160,
                        c="C3", label=f"chosen: trial {chosen['trial']}")
         ax.axvline(lim, color="C3", lw=0.8, ls="--", label="limit of the choice")
         ax.set_xlabel(label)
-        ax.set_ylabel("mean av [m/s²]")
+        ax.set_ylabel("mean Δav against passive [%]" if dav else "mean av [m/s²]")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
     fig.tight_layout()
@@ -95,8 +108,8 @@ def _plot(path: Path, trials: list, rows: list, chosen, limits: tuple) -> None:
     plt.close(fig)
 
 
-def report(study, tuning, out: Path, progress: bool = True, validate_all: bool = False) -> int:
-    """Validate the Pareto set (only its trials within the limits unless `validate_all`),
+def report(study, tuning, out: Path, progress: bool = True, which: str = "candidates") -> int:
+    """Validate the Pareto set (`which`: the feasible trials, "all", or the "chosen" one),
     choose, write the files; exit status (1: nothing chosen)."""
     trials = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
     if not trials:
@@ -105,30 +118,36 @@ def report(study, tuning, out: Path, progress: bool = True, validate_all: bool =
     passive_train = tuning.runs("passive", {}, tuning.train, progress)
     limits = (tuning.force_limit, _peak(passive_train, "end_stops.max_force_n"))
     passive_val = tuning.runs("passive", {}, tuning.val, progress)
-    rows = []
+    rows, chosen = [], None
     for t in sorted(study.best_trials, key=lambda t: t.values[0]):
-        ok = t.values[2] <= limits[0] and t.values[1] <= limits[1]
+        ok = feasible(t, limits)
+        first = ok and chosen is None
         val = None
-        if ok or validate_all:
+        if which == "all" or (ok and which == "candidates") or first:
             val = _validation(tuning.runs(tuning.preset, dict(t.params), tuning.val, progress),
                               passive_val)
         rows.append(_row(t, ok, val))
-    chosen = next((r for r in rows if r["feasible"]), None)
+        if first:
+            chosen = rows[-1]
     doc = {"study": study.study_name, "settings": tuning.settings,
            "validation_seeds": list(tuning.val), "complete_trials": len(trials),
-           "rule": "lowest training mean av among the Pareto trials with peak actuator force "
-                   "<= force_limit_n and peak end-stop force <= passive's (training runs)",
+           "rule": f"lowest training {study.metric_names[0] if study.metric_names else 'av'} "
+                   "among the feasible Pareto trials: peak actuator force <= force_limit_n, "
+                   "peak end-stop force <= passive's (training runs), the constraint cases' "
+                   "metrics <= passive's",
            "force_limit_n": limits[0], "passive_end_stop_peak_n": limits[1],
            "passive_train_av_mean": mean_ci([r["av"] for r in passive_train]).mean,
            "chosen": chosen, "pareto": rows}
     (out / "tune_report.json").write_text(json.dumps(doc, indent=1) + "\n")
-    _plot(out / "tune_pareto.png", trials, rows, chosen, limits)
+    _plot(out / "tune_pareto.png", trials, rows, chosen, limits,
+          tuning.settings["objective"] == "dav")
     print(f"{study.study_name}: {len(trials)} complete trials, Pareto set of {len(rows)} "
           f"(validation seeds {tuning.val[0]}..{tuning.val[-1]})\n")
     print(_table(rows, chosen))
     if chosen is None:
-        print(f"\nno Pareto trial keeps the peak actuator force <= {limits[0]:g} N and the "
-              f"end-stop peak <= passive's ({limits[1]:g} N): no preset file written")
+        print(f"\nno Pareto trial is feasible (peak actuator force <= {limits[0]:g} N, "
+              f"end-stop peak <= passive's {limits[1]:g} N, the constraint cases): no preset "
+              "file written")
         return 1
     path = out / f"{tuning.preset}_tuned.yaml"
     write_preset_file(path, tuning.preset, chosen["gains"],

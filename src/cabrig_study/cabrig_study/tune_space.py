@@ -1,5 +1,12 @@
 """What a tuning searches and where it keeps its trials: gain ranges checked against the law's
-validators, and the Optuna storage (an SQLite file by default, any RDB URL, or a journal file).
+validators, the seeds, the constraint cases, and the Optuna storage (an SQLite file by default,
+any RDB URL, or a journal file).
+
+Seeds: `N` (a count: training 1..N, validation the M after the training's last) or a list
+`A-B` / `A,B,C`. A constraint case `SCENARIO:METRIC[,METRIC]` runs once per trial (and once
+for passive) on that scenario with its default duration; each METRIC (`av`, `end_stop`, `roll`:
+the evaluator's av, end_stops.max_force_n, handling.cab_roll_max_rad) must be no higher than
+passive's on the same case: the constraint value (m - m_passive) / max(m_passive, floor) <= 0.
 
 Storage forms: `sqlite:///PATH` and every other SQLAlchemy URL (`postgresql://user:pw@host/db`,
 `mysql+pymysql://...`; the driver must be installed) open an `optuna.storages.RDBStorage` with
@@ -78,6 +85,92 @@ def check_space(preset: str, texts) -> tuple[GainRange, ...]:
     if problems:
         raise GridError("\n".join(dict.fromkeys(problems)))
     return tuple(ranges)
+
+
+def seed_spec(text: str) -> int | tuple[int, ...]:
+    """argparse type of --train-seeds / --val-seeds: `N` (a count >= 1) or `A-B` / `A,B,C`
+    (seeds >= 0, none twice)."""
+    import argparse
+
+    text = str(text).strip()
+    try:
+        if "-" in text:
+            a, b = (int(x) for x in text.split("-"))
+            seeds = tuple(range(a, b + 1))
+        elif "," in text:
+            seeds = tuple(int(x) for x in text.split(","))
+        else:
+            n = int(text)
+            if n < 1:
+                raise ValueError
+            return n
+        if not seeds or min(seeds) < 0 or len(set(seeds)) != len(seeds):
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"seeds {text!r}: expected a count N >= 1, A-B (A <= B) "
+                                         "or A,B,C (integers >= 0, none twice)") from None
+    return seeds
+
+
+def seeds_of(train, val) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """The training and validation seeds of two seed_spec values (counts: training 1..N,
+    validation the M after the training's last); GridError when they share a seed."""
+    train = tuple(range(1, train + 1)) if isinstance(train, int) else tuple(train)
+    val = (tuple(range(max(train) + 1, max(train) + val + 1)) if isinstance(val, int)
+           else tuple(val))
+    common = sorted(set(train) & set(val))
+    if common:
+        raise GridError(f"validation seeds {common} are training seeds too: held-out seeds must "
+                        "not be trained on")
+    return train, val
+
+
+# constraint metrics: the evaluator record's name, the floor of the normalisation
+CONSTRAINT_METRICS = {"av": ("av", 1e-3), "end_stop": ("end_stops.max_force_n", 1.0),
+                      "roll": ("handling.cab_roll_max_rad", 1e-4)}
+
+
+@dataclass(frozen=True)
+class ConstraintCase:
+    scenario: str
+    metrics: tuple[str, ...]
+
+    def as_dict(self) -> dict:
+        return {"scenario": self.scenario, "metrics": list(self.metrics)}
+
+    def values(self, run: dict, passive: dict) -> list[float]:
+        """One constraint value per metric (<= 0: no higher than passive's)."""
+        from .runstore import metric
+
+        out = []
+        for m in self.metrics:
+            name, floor = CONSTRAINT_METRICS[m]
+            mine, base = metric(run, name), metric(passive, name)
+            out.append((mine - base) / max(abs(base), floor))
+        return out
+
+
+def parse_constraint(text: str) -> ConstraintCase:
+    """`SCENARIO:METRIC[,METRIC]` -> ConstraintCase; GridError on an unknown scenario or
+    metric."""
+    from road_rig.scenarios import SCENARIOS
+
+    scenario, sep, metrics = str(text).partition(":")
+    names = tuple(m.strip() for m in metrics.split(",") if m.strip())
+    problems = []
+    if not sep or not names:
+        problems.append(f"constraint {text!r}: expected SCENARIO:METRIC[,METRIC] with METRIC "
+                        f"one of {', '.join(CONSTRAINT_METRICS)}")
+    if scenario not in SCENARIOS:
+        problems.append(f"constraint {text!r}: unknown scenario {scenario!r}; valid: "
+                        + ", ".join(SCENARIOS))
+    bad = [m for m in names if m not in CONSTRAINT_METRICS]
+    if bad:
+        problems.append(f"constraint {text!r}: unknown metric(s) {', '.join(bad)}; valid: "
+                        + ", ".join(CONSTRAINT_METRICS))
+    if problems:
+        raise GridError("\n".join(problems))
+    return ConstraintCase(scenario, names)
 
 
 def default_storage(out: Path) -> str:
