@@ -27,13 +27,14 @@ def roll_motion(p):
 
 def test_roll_moment_by_hand():
     law = RollLayer(SkyhookLaw(False, 1000.0), GEOM, VALVE, GAINS)
-    p0, n = 0.08, 100
+    p0, n = 0.08, 50
     u, lo = roll_motion(p0), np.zeros(4)
     for _ in range(n):
         f = law.control(u, lo, None)
     # the trigger: a first-order low-pass of a step, exactly p0 (1 - e^(-2 pi f t)) after n steps
     p_f = p0 * (1 - math.exp(-2 * math.pi * 1.0 * n * DT))
     x = (p_f - 0.02) / 0.04
+    assert 0 < x < 1  # inside the blend: 0.59
     w = 3 * x**2 - 2 * x**3
     assert law.p_f == pytest.approx(p_f, rel=1e-12)
     assert law.w == pytest.approx(w, rel=1e-12)

@@ -48,3 +48,13 @@ def test_target_verdicts():
     assert not verdicts["tuned_active: long dip end-stop peak <= passive, av improved"]
     assert verdicts["tuned_semi: 1 s lane change peak roll <= passive"]
     assert not verdicts["tuned_active: 1 s lane change peak roll <= passive"]
+
+
+def test_tuned_only_runs_passive_and_the_tuned_presets():
+    rows = tuple(r for r in beyond.ROWS if r[1].startswith("tuned"))
+    todo = beyond.jobs([1, 2], 10.0, 1, rows)
+    assert {j[3] for j in todo} == {"passive", "tuned_semi", "tuned_active"}
+    assert len(todo) == 3 * (2 * 2 + 2)  # two roads on both seeds, two flat cases once
+    summary = beyond.summarise(synthetic_runs([1, 2], 1), [1, 2], 1, rows)
+    assert list(summary) == [("semi", "tuned law, realistic hardware"),
+                             ("active", "tuned law, realistic hardware")]

@@ -43,7 +43,8 @@ def test_bad_input_refused_before_any_trial(tmp_path, capsys, args, message):
     (["--train-seeds", "1-3", "--val-seeds", "3-4"], "validation seeds [3] are training seeds"),
     (["--constraint", "long_dip:speed"], "unknown metric(s) speed"),
     (["--constraint", "nowhere:av"], "unknown scenario 'nowhere'"),
-    (["--constraint", "long_dip"], "expected SCENARIO:METRIC"),
+    (["--constraint", "long_dip"], "expected SCENARIO[@S]:METRIC"),
+    (["--constraint", "long_dip@0:av"], "the duration after @ must be in (0, 3600] s"),
 ])
 def test_bad_seeds_and_constraints_refused(tmp_path, capsys, args, message):
     out = tmp_path / "t"
@@ -69,7 +70,7 @@ def test_realistic_sensors_constraint_cases_and_the_dav_objective(tmp_path):
                       "--road", "less", "--train-seeds", "101-102", "--val-seeds", "5-5",
                       "--duration", "0.5", "--workers", "1", "--no-progress",
                       "--sensors", "realistic", "--objective", "dav",
-                      "--constraint", "long_dip:av,end_stop", "--enqueue-preset",
+                      "--constraint", "long_dip@3:av,end_stop", "--enqueue-preset",
                       "--validate-chosen", "--sampler-seed", "2", "--trials", "3",
                       "--force-limit", "1e5", "--out", str(out)]) == 0
     study = optuna.load_study(study_name="tune_skyhook_semi_c5",
@@ -88,7 +89,7 @@ def test_realistic_sensors_constraint_cases_and_the_dav_objective(tmp_path):
         mine = [run("less", s, "skyhook_semi_c5", t.params, 0.5)["av"] for s in (101, 102)]
         base = [run("less", s, "passive", {}, 0.5)["av"] for s in (101, 102)]
         assert t.values[0] == pytest.approx(paired_change(mine, base).mean, rel=1e-12)
-        dip, dip_p = (run("long_dip", 101, p, g, None) for p, g in
+        dip, dip_p = (run("long_dip", 101, p, g, 3.0) for p, g in
                       (("skyhook_semi_c5", t.params), ("passive", {})))
         want = [(dip["av"] - dip_p["av"]) / dip_p["av"],
                 (dip["end_stops"]["max_force_n"] - dip_p["end_stops"]["max_force_n"])

@@ -5,9 +5,9 @@ hardware with exact sensors, the same law on the realistic hardware (`semi_activ
 with the realistic sensors (cab_plant.truck.REALISTIC_SENSORS), and the tuned preset
 (`tuned_semi`, `tuned_active`) on the realistic hardware and sensors; passive on the passive
 hardware is the baseline of every row. The random roads run on seeds the tuning never saw
-(bench/tune_beyond.py trains on 101): passive and the tuned rows on --seeds, the thesis's
-law's rows on the first --thesis-seeds of them; the long dip and the 1 s lane change (flat
-roads) once.
+(cabrig_tune trained on 101-104, docs/controllers.md#tuning): passive and the tuned rows on
+--seeds, the thesis's law's rows on the first --thesis-seeds of them; the long dip and the 1 s
+lane change (flat roads) once.
 Offline (cabrig_study.offline.run_case), on `--jobs` processes. Writes beyond.md (every number
 as the mean over the seeds with its 95 % Student-t interval, Δav paired by seed, and the
 issue's targets met or missed), beyond.json, the Pareto plot of comfort against peak force
@@ -63,9 +63,9 @@ def row_seeds(label: str, seeds, thesis_seeds: int) -> list[int]:
     return seeds[:thesis_seeds] if label.startswith("thesis") else seeds
 
 
-def jobs(seeds, duration: float, thesis_seeds: int) -> list[tuple]:
+def jobs(seeds, duration: float, thesis_seeds: int, rows=ROWS) -> list[tuple]:
     out = []
-    for row in (PASSIVE, *ROWS):
+    for row in (PASSIVE, *rows):
         _, label, preset, hw, real = row
         for road in ROADS:
             out += [((row[0], label, road, s), road, s, preset, hw, real, duration)
@@ -75,11 +75,11 @@ def jobs(seeds, duration: float, thesis_seeds: int) -> list[tuple]:
     return out
 
 
-def summarise(runs: dict, seeds, thesis_seeds: int) -> dict:
+def summarise(runs: dict, seeds, thesis_seeds: int, rows=ROWS) -> dict:
     """Per row and road: av, dav (paired by seed), F_max, end stops, roll; intervals."""
     out = {}
     all_seeds = seeds
-    for system, label, *_ in ROWS:
+    for system, label, *_ in rows:
         row = {}
         seeds = row_seeds(label, all_seeds, thesis_seeds)
         for road in ROADS:
@@ -203,18 +203,21 @@ def main(argv=None) -> int:
     p.add_argument("--thesis-seeds", type=at_least_one, default=4,
                    help="seeds of the thesis's law's rows (the first N of --seeds)")
     p.add_argument("--jobs", type=at_least_one, default=2)
+    p.add_argument("--tuned-only", action="store_true",
+                   help="only the tuned rows (and passive): after a retuning")
     p.add_argument("--out", default="bags/beyond/report")
     a = p.parse_args(argv)
     seeds = list(range(1, a.seeds + 1))
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    todo = jobs(seeds, a.duration, a.thesis_seeds)
+    rows = tuple(r for r in ROWS if r[1].startswith("tuned")) if a.tuned_only else ROWS
+    todo = jobs(seeds, a.duration, a.thesis_seeds, rows)
     runs = {}
     with ProcessPoolExecutor(a.jobs) as pool:
         for i, (key, res) in enumerate(pool.map(_job, todo), 1):
             runs[key] = res
             print(f"beyond: {i}/{len(todo)} {key}: av {res['av']:.4f}", flush=True)
-    summary = summarise(runs, seeds, a.thesis_seeds)
+    summary = summarise(runs, seeds, a.thesis_seeds, rows)
     text = report(summary, seeds, a.duration)
     (out / "beyond.md").write_text(text)
     (out / "beyond.json").write_text(json.dumps(

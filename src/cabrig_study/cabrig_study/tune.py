@@ -6,9 +6,9 @@ force), under constraints, the validation seeds held out and reported for the Pa
         --train-seeds 4 --val-seeds 4 --trials 30 --out tuning/semi
     cabrig_tune --preset tuned_active --gain q_acc=0.3:30:log ... --sensors realistic \\
         --train-seeds 101-104 --val-seeds 1-8 --objective dav \\
-        --constraint long_dip:av,end_stop --constraint lane_change_1s:roll --out tuning/active
+        --constraint long_dip:av,end_stop --constraint lane_change_1s@4:roll --out tuning/active
 
-Constraints (Optuna's constraints_func; a trial is feasible when all are <= 0): the peak
+Constraints (Optuna's Trial.set_constraint; a trial is feasible when all are <= 0): the peak
 actuator force at most --force-limit, the peak end-stop force at most passive's on the same
 training runs, and each --constraint case's metrics no higher than passive's on that case.
 
@@ -78,7 +78,7 @@ def parser() -> argparse.ArgumentParser:
                    "latency of cab_plant.truck.REALISTIC_SENSORS, seeded with the road seed)")
     p.add_argument("--objective", choices=("av", "dav"), default="av",
                    help="first objective: mean av (default) or mean Δav against passive, %%")
-    p.add_argument("--constraint", action="append", metavar="SCENARIO:METRIC[,METRIC]",
+    p.add_argument("--constraint", action="append", metavar="SCENARIO[@S]:METRIC[,METRIC]",
                    help="a case run once per trial whose metrics (av, end_stop, roll) must not "
                    "exceed passive's (repeatable)")
     p.add_argument("--enqueue-preset", action="store_true",
@@ -144,10 +144,10 @@ class Tuning:
                 for r in a.road for s in seeds]
 
     def constraint_runs(self, preset: str, gains: dict, progress: bool = False) -> list[dict]:
-        """The constraint cases' runs: each scenario at its own speed and duration, the first
-        training seed."""
-        cases = [case_of(c.scenario, self.train[0], None, None, preset, gains, self.hardware,
-                         self.sensors) for c in self.constraints]
+        """The constraint cases' runs: each scenario at its own speed (and duration unless
+        given), the first training seed."""
+        cases = [case_of(c.scenario, self.train[0], None, c.duration, preset, gains,
+                         self.hardware, self.sensors) for c in self.constraints]
         return run_all(cases, self.store, self.args.workers, f"{preset} constraints",
                        progress) if cases else []
 
@@ -168,21 +168,18 @@ class Tuning:
         stop = max(metric(r, OBJECTIVES[1]) for r in runs)
         force = max(metric(r, OBJECTIVES[2]) for r in runs + mine)
         passive_stop = max(metric(r, OBJECTIVES[1]) for r in base_runs)
-        values = [(force - self.force_limit) / self.force_limit,
-                  (stop - passive_stop) / max(passive_stop, 1.0)]
+        named = {"actuator_peak": (force - self.force_limit) / self.force_limit,
+                 "end_stop_peak": (stop - passive_stop) / max(passive_stop, 1.0)}
         cases = {}
         for c, r, b in zip(self.constraints, mine, theirs, strict=True):
-            v = c.values(r, b)
-            cases[c.scenario] = dict(zip(c.metrics, v, strict=True))
-            values += v
-        trial.set_user_attr("constraints", values)
+            cases[c.scenario] = dict(zip(c.metrics, c.values(r, b), strict=True))
+            named.update({f"{c.scenario}.{m}": v for m, v in cases[c.scenario].items()})
+        for key, v in named.items():
+            trial.set_constraint(key, v)  # the samplers' and best_trials' feasibility
+        trial.set_user_attr("constraints", list(named.values()))
         trial.set_user_attr("constraint_cases", cases)
         first = trial.user_attrs["av_mean"] if self.args.objective == "av" else dav
         return first, stop, force
-
-
-def _constraints(trial) -> list[float]:
-    return trial.user_attrs["constraints"]
 
 
 def enqueue_preset(study, tuning: Tuning) -> None:
@@ -196,10 +193,8 @@ def enqueue_preset(study, tuning: Tuning) -> None:
 def open_study(tuning: Tuning, storage_text: str, name: str):
     storage = open_storage(storage_text)
     seed = tuning.args.sampler_seed
-    sampler = (optuna.samplers.NSGAIISampler(seed=seed, constraints_func=_constraints)
-               if tuning.args.sampler == "nsga2" else
-               optuna.samplers.TPESampler(seed=seed, n_startup_trials=10,
-                                          constraints_func=_constraints))
+    sampler = (optuna.samplers.NSGAIISampler(seed=seed) if tuning.args.sampler == "nsga2" else
+               optuna.samplers.TPESampler(seed=seed, n_startup_trials=10))
     try:
         study = optuna.create_study(storage=storage, study_name=name, sampler=sampler,
                                     directions=["minimize"] * 3, load_if_exists=True)
@@ -228,7 +223,7 @@ def main(argv=None) -> int:
         for preset, gains in ((args.preset, {r.name: r.lo for r in space}), ("passive", {})):
             tuning.cases(preset, gains, tuning.train + tuning.val)  # the engine's own checks
             for c in tuning.constraints:
-                case_of(c.scenario, 0, None, None, preset, gains, tuning.hardware)
+                case_of(c.scenario, 0, None, c.duration, preset, gains, tuning.hardware)
         out.mkdir(parents=True, exist_ok=True)
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         study = open_study(tuning, args.storage or default_storage(out),

@@ -3,10 +3,11 @@ validators, the seeds, the constraint cases, and the Optuna storage (an SQLite f
 any RDB URL, or a journal file).
 
 Seeds: `N` (a count: training 1..N, validation the M after the training's last) or a list
-`A-B` / `A,B,C`. A constraint case `SCENARIO:METRIC[,METRIC]` runs once per trial (and once
-for passive) on that scenario with its default duration; each METRIC (`av`, `end_stop`, `roll`:
-the evaluator's av, end_stops.max_force_n, handling.cab_roll_max_rad) must be no higher than
-passive's on the same case: the constraint value (m - m_passive) / max(m_passive, floor) <= 0.
+`A-B` / `A,B,C`. A constraint case `SCENARIO[@S]:METRIC[,METRIC]` runs once per trial (and
+once for passive) on that scenario for S s (default: the scenario's duration); each METRIC
+(`av`, `end_stop`, `roll`: the evaluator's av, end_stops.max_force_n,
+handling.cab_roll_max_rad) must be no higher than passive's on the same case: the constraint
+value (m - m_passive) / max(m_passive, floor) <= 0.
 
 Storage forms: `sqlite:///PATH` and every other SQLAlchemy URL (`postgresql://user:pw@host/db`,
 `mysql+pymysql://...`; the driver must be installed) open an `optuna.storages.RDBStorage` with
@@ -134,9 +135,11 @@ CONSTRAINT_METRICS = {"av": ("av", 1e-3), "end_stop": ("end_stops.max_force_n", 
 class ConstraintCase:
     scenario: str
     metrics: tuple[str, ...]
+    duration: float | None = None  # s; None: the scenario's default
 
     def as_dict(self) -> dict:
-        return {"scenario": self.scenario, "metrics": list(self.metrics)}
+        return {"scenario": self.scenario, "metrics": list(self.metrics),
+                "duration": self.duration}
 
     def values(self, run: dict, passive: dict) -> list[float]:
         """One constraint value per metric (<= 0: no higher than passive's)."""
@@ -151,16 +154,24 @@ class ConstraintCase:
 
 
 def parse_constraint(text: str) -> ConstraintCase:
-    """`SCENARIO:METRIC[,METRIC]` -> ConstraintCase; GridError on an unknown scenario or
-    metric."""
+    """`SCENARIO[@S]:METRIC[,METRIC]` -> ConstraintCase; GridError on an unknown scenario or
+    metric or a bad duration."""
     from road_rig.scenarios import SCENARIOS
 
-    scenario, sep, metrics = str(text).partition(":")
+    head, sep, metrics = str(text).partition(":")
+    scenario, at, seconds = head.partition("@")
     names = tuple(m.strip() for m in metrics.split(",") if m.strip())
-    problems = []
+    problems, duration = [], None
     if not sep or not names:
-        problems.append(f"constraint {text!r}: expected SCENARIO:METRIC[,METRIC] with METRIC "
-                        f"one of {', '.join(CONSTRAINT_METRICS)}")
+        problems.append(f"constraint {text!r}: expected SCENARIO[@S]:METRIC[,METRIC] with "
+                        f"METRIC one of {', '.join(CONSTRAINT_METRICS)}")
+    if at:
+        try:
+            duration = float(seconds)
+            if not (math.isfinite(duration) and 0 < duration <= 3600):
+                raise ValueError
+        except ValueError:
+            problems.append(f"constraint {text!r}: the duration after @ must be in (0, 3600] s")
     if scenario not in SCENARIOS:
         problems.append(f"constraint {text!r}: unknown scenario {scenario!r}; valid: "
                         + ", ".join(SCENARIOS))
@@ -170,7 +181,7 @@ def parse_constraint(text: str) -> ConstraintCase:
                         + ", ".join(CONSTRAINT_METRICS))
     if problems:
         raise GridError("\n".join(problems))
-    return ConstraintCase(scenario, names)
+    return ConstraintCase(scenario, names, duration)
 
 
 def default_storage(out: Path) -> str:
