@@ -1,0 +1,41 @@
+# bootstrap: the previous preset
+tuned_active:
+  ros__parameters:
+    preset: tuned_active
+    q_acc: 5.0
+    q_vel: 0.3
+    q_stroke: 1.0
+    r_force: 1.0
+    chassis_hz: 2.0
+    w_cab: 1.0
+    w_chassis: 3.0
+    sigma_stroke: 0.0007
+    sigma_vel: 0.005
+    latency_steps: 2.0
+    f_limit: 3500.0
+    f_fric: 100.0
+    v_fric: 0.01
+    rough_q_acc: 0.5
+    rough_q_vel: 1.0
+    rough_q_stroke: 1.0
+    rough_r_force: 1.0
+    rough_chassis_hz: 2.0
+    rough_w_cab: 1.0
+    rough_w_chassis: 3.0
+    rough_sigma_stroke: 0.0007
+    rough_sigma_vel: 0.005
+    rough_latency_steps: 2.0
+    rough_f_limit: 3500.0
+    rough_f_fric: 100.0
+    rough_v_fric: 0.01
+    rho_lo: 0.06
+    rho_hi: 0.09
+    rho_tau: 2.0
+    roll_c: 20000.0
+    roll_on: 0.03
+    roll_band: 0.03
+    roll_hz: 1.0
+    s_on: 0.025
+    s_full: 0.038
+    c_firm: 8000.0
+    k_barrier: 2000000.0
