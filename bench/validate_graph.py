@@ -37,14 +37,14 @@ REPO = Path(__file__).resolve().parents[1]
 KINDS = ("graph", "engine")
 
 
-def tuned(dirs) -> tuple[dict, RunStore | None]:
-    """{preset: chosen gains} of cabrig_tune study directories, and the first one's run store."""
-    gains, store = {}, None
+def tuned(dirs) -> tuple[dict, dict]:
+    """{preset: chosen gains} and {preset: run store} of cabrig_tune study directories."""
+    gains, stores = {}, {}
     for d in dirs:
         doc = json.loads((Path(d) / "tune_report.json").read_text())
-        gains[doc["settings"]["preset"]] = doc["chosen"]["gains"]
-        store = store or RunStore(Path(d) / "runs.jsonl")
-    return gains, store
+        preset = doc["settings"]["preset"]
+        gains[preset], stores[preset] = doc["chosen"]["gains"], RunStore(Path(d) / "runs.jsonl")
+    return gains, stores
 
 
 def one(preset: str, gains: dict, road: str, seed: int, duration: float, out: Path,
@@ -94,8 +94,9 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--tuned", action="append", default=[], metavar="DIR",
                    help="a cabrig_tune directory: its preset with the chosen gains (repeatable)")
-    p.add_argument("--store", type=Path, metavar="FILE", help="the engine runs' cache (default: "
-                   "the first --tuned directory's runs.jsonl, else OUT/engine_runs.jsonl)")
+    p.add_argument("--store", type=Path, metavar="FILE", help="the engine runs' cache of the "
+                   "presets without --tuned (default: the first --tuned directory's runs.jsonl, "
+                   "else OUT/engine_runs.jsonl)")
     p.add_argument("--presets", nargs="+", default=["passive"],
                    help="presets with their own gains (default passive, the baseline)")
     p.add_argument("--roads", nargs="+", default=["less", "badly"])
@@ -107,10 +108,9 @@ def main(argv=None) -> int:
         p.error("--presets needs passive (the baseline)")
     seeds = tuple(range(1, a.seeds + 1)) if isinstance(a.seeds, int) else a.seeds
     a.out.mkdir(parents=True, exist_ok=True)
-    gains, engine_store = tuned(a.tuned)
-    if a.store:
-        engine_store = RunStore(a.store)
-    engine_store = engine_store or RunStore(a.out / "engine_runs.jsonl")
+    gains, stores = tuned(a.tuned)
+    default = (RunStore(a.store) if a.store else next(iter(stores.values()), None)
+               or RunStore(a.out / "engine_runs.jsonl"))
     presets = [*a.presets, *gains]
     store = a.out / "validate.jsonl"
     runs = {}
@@ -125,7 +125,7 @@ def main(argv=None) -> int:
                 if (preset, road, seed) in runs:
                     continue
                 r = {**one(preset, gains.get(preset, {}), road, seed, a.duration, a.out,
-                           engine_store), "duration": a.duration}
+                           stores.get(preset, default)), "duration": a.duration}
                 runs[preset, road, seed] = r
                 with store.open("a") as f:
                     f.write(json.dumps(r) + "\n")
