@@ -12,8 +12,12 @@ The beyond study (cabrig_study --beyond) gives the same cases with the comfort f
 B-pillar acceleration. Δav is paired by seed against passive, each engine against its own
 passive runs. Resumable: finished runs are kept in OUT/validate.jsonl.
 
-    python bench/validate_graph.py --tuned tuning/semi --tuned tuning/active --roads less badly \\
-        --seeds 1-8 --duration 5 --out bags/validate
+    ROS_DOMAIN_ID=173 flock -n /tmp/cabrig_ros_domain_173.lock \\
+        python bench/validate_graph.py --tuned tuning/semi --tuned tuning/active \\
+        --roads less badly --seeds 1-8 --duration 5 --out bags/validate
+
+On a shared machine give the graphs a ROS domain no other graph uses (two graphs in one domain
+see each other's /clock): ROS_DOMAIN_ID, held by the tests' lock file convention as above.
 """
 
 import argparse
