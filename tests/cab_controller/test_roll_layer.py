@@ -99,3 +99,19 @@ def test_roll_layer_lowers_the_lane_change_roll_in_closed_loop():
 
     off, on = roll(roll_c=0.0), roll(roll_c=60e3, roll_on=0.0)
     assert on < 0.8 * off
+
+
+@pytest.mark.parametrize("preset, hardware", [("tuned_semi", "semi_active"),
+                                              ("tuned_active", "active")])
+def test_shipped_presets_hold_the_lane_change_roll_below_passive(preset, hardware):
+    """The issue's target on the 1 s lane change (the roll peaks within 4 s), realistic
+    sensors on a noise seed the tuning did not use."""
+    from cab_plant.truck import REALISTIC_SENSORS
+    from cabrig_study.offline import run_case
+    from road_rig.scenarios import build
+
+    def roll(name, hw):
+        return run_case(name, build("lane_change_1s"), hw, 4.0, configuration="driving",
+                        sensors=REALISTIC_SENSORS, noise_seed=7).max_roll_rad
+
+    assert roll(preset, hardware) < roll("passive", "passive")
