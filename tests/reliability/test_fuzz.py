@@ -8,7 +8,7 @@ and follows the valid lockstep stream again within three steps once the garbage 
 
 import math
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from cab_controller.mux import DamperMux, parse_request
@@ -119,6 +119,10 @@ event = st.one_of(
 
 @SETTINGS
 @given(st.lists(event, max_size=60), st.booleans())
+# found by this fuzzer: a command for the step after a bogus first state outlived the new run
+# and blocked that controller's commands of the new run until its stamp came round
+@example([("state", 4 * DT_NS), ("command", "passive", 0, None),
+          ("command", "a", 5 * DT_NS, [0.0] * 4)], False)
 def test_mux_under_any_input_mix(events, realtime):
     out = []
     mux = DamperMux(("passive", "a"), "a", "passive", crossfade_time=0.01, shape="smooth",

@@ -41,12 +41,14 @@ LABEL = {"plant_node": "plant", "road_rig_node": "road_rig", "bag_recorder_node"
 class Case:
     controllers: tuple  # --controller options (the first active, passive the fallback)
     kills: tuple  # (victim: executable or controller preset, at: s of sim time acknowledged)
-    duration: float = 30.0  # s of sim time (a failed run ends long before)
+    duration: float = 30.0  # s of sim time (a failed run ends long before); a run that must
+    # survive its kills gets seconds of sim time after them: the snapshot before a kill scans
+    # /proc, which takes a second or more on a loaded machine while the graph runs on
 
 
 CASES = {
     "controllers": Case(("skyhook_active_c20", "lqr_q10", "passive"),
-                        (("skyhook_active_c20", 0.5), ("lqr_q10", 1.0)), duration=3.0),
+                        (("skyhook_active_c20", 0.5), ("lqr_q10", 1.0)), duration=8.0),
     "fallback": Case(("skyhook_active_c20", "passive"), (("passive", 0.5),)),
     **{exe: Case(("passive",), ((exe, 0.5),))
        for exe in ("plant_node", "road_rig_node", "damper_mux", "bag_recorder_node")},

@@ -89,7 +89,10 @@ def test_lockstep_samples_exact_stamps_no_gap_no_duplicate_bounded_lookahead(
         tn = TestNode("plant_like")
         consumer = PlantLikeConsumer(tn)
         consumer.run(steps, timeout=60.0)
-        time.sleep(0.3)
+        last = (steps - 1 + lookahead) * names.DT_NS  # the look-ahead of the last clock
+        wait_for(lambda: consumer.posts and consumer.posts[-1][0] >= last
+                 and consumer.steer and consumer.steer[-1][0] >= last, 10)
+        time.sleep(0.3)  # and nothing after it
         with consumer.cond:
             posts, steer = list(consumer.posts), list(consumer.steer)
         recorded = recorder.messages(names.ROAD_POSTS) if recorder else None

@@ -181,5 +181,5 @@ def test_rig_runs_the_preset_file_through_the_graph(tmp_path, ros_domain):
                         "--bag", str(bag), "--quiet"], capture_output=True, text=True,
                        timeout=600)
     assert p.returncode == 0, p.stderr
-    log = (bag / "logs" / "skyhook_semi_c5.log").read_text()
-    assert "'c_sky': 2345.5" in log, log
+    log = (bag / "logs" / "damper_mux.log").read_text()  # the controller hosted by the mux
+    assert "skyhook_semi_c5" in log and "'c_sky': 2345.5" in log, log

@@ -165,6 +165,9 @@ class DamperMux:
                 self._report(WARN, f"state stream restarted at t = {stamp * 1e-9:.4f} s after "
                                    f"{RESYNC_S:g} s without a state: new run")
                 self.last_stamp, self.pending, self.fade = -1, None, None
+                for rec in self.latest.values():  # commands ahead of the new run: the old run's
+                    if rec.stamp > stamp:
+                        rec.stamp, rec.effort, rec.problem = -1, None, ""
             if self.pending is not None:  # the plant went on without our command (fail-safe)
                 self.stats["skipped_steps"] += 1
                 self._report(WARN, f"step t = {self.pending * 1e-9:.4f} s passed without a "
