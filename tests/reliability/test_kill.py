@@ -44,11 +44,15 @@ class Case:
     duration: float = 30.0  # s of sim time (a failed run ends long before); a run that must
     # survive its kills gets seconds of sim time after them: the snapshot before a kill scans
     # /proc, which takes a second or more on a loaded machine while the graph runs on
+    step_timeout: float = 2.0  # rig.sh --step-timeout (the mux's command_timeout is half of it);
+    # a surviving run gets the margin six loaded graphs on two cores need between the mux's
+    # fallback and the plant's timeout (CI once saw the plant time out at 2 s)
 
 
 CASES = {
     "controllers": Case(("skyhook_active_c20", "lqr_q10", "passive"),
-                        (("skyhook_active_c20", 0.5), ("lqr_q10", 1.0)), duration=8.0),
+                        (("skyhook_active_c20", 0.5), ("lqr_q10", 1.0)), duration=8.0,
+                        step_timeout=6.0),
     "fallback": Case(("skyhook_active_c20", "passive"), (("passive", 0.5),)),
     **{exe: Case(("passive",), ((exe, 0.5),))
        for exe in ("plant_node", "road_rig_node", "damper_mux", "bag_recorder_node")},
@@ -91,7 +95,7 @@ def start(run: Run, domain: int) -> subprocess.Popen:
     """Start the case's rig.sh run (its output to a file beside the bag)."""
     c = run.case
     cmd = [str(REPO / "scripts" / "rig.sh"), "--scenario", "less", "--duration", f"{c.duration:g}",
-           "--step-timeout", "2", "--timeout", "600", "--quiet", "--bag", str(run.bag)]
+           "--step-timeout", f"{c.step_timeout:g}", "--timeout", "600", "--quiet", "--bag", str(run.bag)]
     for name in c.controllers:
         cmd += ["--controller", name]
     if any(victim in c.controllers for victim, _ in c.kills):  # a controller process to kill
