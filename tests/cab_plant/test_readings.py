@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from test_model import _rough_road
 
-from cab_plant.core import COLUMNS, IMU_COLUMNS, READING_COLUMNS, READING_IMU, Core
+from cab_plant.core import COLUMNS, IMU_COLUMNS, READING_FIELDS, Core
 from cab_plant.linear import NX
-from cab_plant.params import truck_params
+from cab_plant.params import IMU_NAMES, truck_params
 from cabrig_common.vehicle import load_vehicle
 
 
@@ -46,13 +46,24 @@ def test_readings_are_the_outputs_to_the_bit(front, rear, shared):
     snapshot, want = _trajectory(core, 250, seed=4)
     assert core.contact_substeps > 0   # the end stops are in the comparison
     got = core.readings(*snapshot)
-    assert got.shape[:2] == (3, 251)
-    for key, cols in READING_COLUMNS.items():
-        np.testing.assert_array_equal(got[..., cols], want[..., COLUMNS[key]], err_msg=key)
-    for name, b in READING_IMU.items():
+    assert_outputs(got, want, IMU_NAMES, IMU_NAMES)
+    # some IMUs' specific force, others' orientation (what comfort_eval reads): the same bits
+    acc, orientation = ("b_pillar", "front_axle", "cab_cog"), ("chassis_cog", "cab_cog")
+    some = core.readings(*snapshot, acc=acc, orientation=orientation)
+    assert_outputs(some, want, acc, orientation)
+
+
+def assert_outputs(got: dict, want: np.ndarray, acc, orientation):
+    """Readings (Core.readings' dict) equal to the bit to outputs() of the same instants."""
+    assert set(got["acc"]) == set(acc) and set(got["orientation"]) == set(orientation)
+    for key in READING_FIELDS:
+        np.testing.assert_array_equal(got[key], want[..., COLUMNS[key]], err_msg=key)
+    for name in acc:
         o = IMU_COLUMNS[name]
-        np.testing.assert_array_equal(got[..., b:b + 3], want[..., o:o + 3], err_msg=name)
-        np.testing.assert_array_equal(got[..., b + 3:b + 7], want[..., o + 6:o + 10],
+        np.testing.assert_array_equal(got["acc"][name], want[..., o:o + 3], err_msg=name)
+    for name in orientation:
+        o = IMU_COLUMNS[name]
+        np.testing.assert_array_equal(got["orientation"][name], want[..., o + 6:o + 10],
                                       err_msg=name)
 
 
@@ -63,8 +74,14 @@ def test_readings_of_some_variants_and_bad_input():
     (X, road, S, fs), _ = _trajectory(core, 60, seed=2)
     whole = core.readings(X, road, S, fs)
     part = core.readings(X[1:], road[1:], S[1:], fs[1:], first=1)
-    np.testing.assert_array_equal(part, whole[1:])
+    for key in READING_FIELDS:
+        np.testing.assert_array_equal(part[key], whole[key][1:])
+    for kind in ("acc", "orientation"):
+        for name, a in whole[kind].items():
+            np.testing.assert_array_equal(part[kind][name], a[1:])
     with pytest.raises(ValueError, match="do not match"):
         core.readings(X, road, S[:, :4], fs)
     with pytest.raises(ValueError, match="the core has 3"):
         core.readings(X[1:], road[1:], S[1:], fs[1:], first=2)
+    with pytest.raises(ValueError, match="unknown IMU 'roof'"):
+        core.readings(X, road, S, fs, acc=("roof",))

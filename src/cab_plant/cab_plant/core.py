@@ -146,37 +146,66 @@ class Core:
            self._stop, G, out)
         return out
 
+    def reading_arrays(self, acc, orientation, first: int = 0, n: int | None = None) -> tuple:
+        """What kernel.reading takes after the instant's rows for variants first ... first +
+        n - 1 (default: all) and the IMUs (names) of acc and orientation: (Srel, Y, kinds, P,
+        TX, TF, TN, stop, g), for compiled loops that compute readings as they step
+        (cabrig_study.engine.kernel)."""
+        n = self.n - first if n is None else n
+        if not (isinstance(first, (int, np.integer)) and isinstance(n, (int, np.integer))
+                and 0 <= first and n >= 1 and first + n <= self.n):
+            raise ValueError(f"readings of variants {first!r} ... + {n!r}: the core has {self.n}")
+        for name in (*acc, *orientation):
+            if name not in IMU_NAMES:
+                raise ValueError(f"unknown IMU {name!r}; valid: {', '.join(IMU_NAMES)}")
+        if self._read is None:
+            self._read = _by_columns(self._Srel)
+        hw = self.hw
+
+        def rows(a):   # the variants' parameter rows
+            return a if a.shape[0] == 1 else a[first:first + n]
+
+        ptr, idx, val = self._read
+        cols = kernel.read_columns([IMU_NAMES.index(k) for k in acc],
+                                   [IMU_NAMES.index(k) for k in orientation])
+        return ((ptr, idx, rows(val)), np.ascontiguousarray(rows(self._Y)[:, :, cols]),
+                hw.kinds, *(rows(a) for a in (hw.P, hw.TX, hw.TF, hw.TN, self._stop)), G)
+
     def readings(self, X: np.ndarray, road: np.ndarray, hw_state: np.ndarray,
-                 failsafe: np.ndarray, first: int = 0) -> np.ndarray:
-        """(N, K, kernel.NREAD) what the plant publishes of the dampers, end stops and IMUs
-        (READING_COLUMNS, READING_IMU) at K instants of each of the variants first ...
-        first + N - 1: X (N, K, NX), road (N, K, 9), hw_state (N, K, 4, 3), failsafe (N, K)
-        bool, as run() gives them for one variant. The same numbers as outputs() of these
-        columns (the same sums, fewer of them). The kernel releases the GIL (threads may
-        compute other variants meanwhile)."""
+                 failsafe: np.ndarray, first: int = 0, acc=IMU_NAMES,
+                 orientation=IMU_NAMES) -> dict:
+        """What the plant publishes of the dampers, end stops and IMUs at K instants of each
+        of the variants first ... first + N - 1: X (N, K, NX), road (N, K, 9), hw_state
+        (N, K, 4, 3), failsafe (N, K) bool, as run() gives them for one variant. A dict of
+        READING_FIELDS -> (N, K, 4) and "acc" / "orientation": {IMU name: (N, K, 3) / (N, K, 4)}
+        for the IMUs named in acc / orientation. The same numbers as outputs() (the same sums,
+        fewer of them). The kernel releases the GIL (threads may compute other variants
+        meanwhile)."""
         n, k = X.shape[:2]
         if X.shape != (n, k, NX) or road.shape != (n, k, NU_ROAD) or \
                 hw_state.shape != (n, k, 4, 3) or failsafe.shape != (n, k):
             raise ValueError(f"readings: X {X.shape}, road {road.shape}, hw_state "
                              f"{hw_state.shape}, failsafe {failsafe.shape} do not match "
                              f"(N, K, {NX}), (N, K, {NU_ROAD}), (N, K, 4, 3), (N, K)")
-        if not (isinstance(first, (int, np.integer)) and 0 <= first and first + n <= self.n):
-            raise ValueError(f"readings of variants {first!r} ... + {n}: the core has {self.n}")
-        if self._read is None:
-            self._read = (_by_columns(self._Srel),
-                          np.ascontiguousarray(self._Y[:, :, kernel.READ_Y]))
-        hw = self.hw
-
-        def rows(a):   # the variants' parameter rows
-            return a if a.shape[0] == 1 else a[first:first + n]
-
-        (ptr, idx, val), y = self._read
-        out = np.empty((n * k, kernel.NREAD))
+        arrays = self.reading_arrays(acc, orientation, first, n)
+        C, A, Q = reading_outputs(n * k, len(acc), len(orientation))
         kernel.readings(k, *(np.ascontiguousarray(a).reshape(n * k, *a.shape[2:])
-                             for a in (X, road, hw_state, failsafe)),
-                        (ptr, idx, rows(val)), rows(y), hw.kinds,
-                        *(rows(a) for a in (hw.P, hw.TX, hw.TF, hw.TN, self._stop)), G, out)
-        return out.reshape(n, k, kernel.NREAD)
+                             for a in (X, road, hw_state, failsafe)), *arrays, C, A, Q)
+        return reading_fields(C.reshape(4, n, k, 4), acc, A.reshape(-1, n, k, 3), orientation,
+                              Q.reshape(-1, n, k, 4))
+
+
+def reading_outputs(rows: int, n_acc: int, n_orientation: int) -> tuple:
+    """The arrays kernel.reading fills for `rows` rows: C (4, rows, 4), A (n_acc, rows, 3),
+    Q (n_orientation, rows, 4)."""
+    return np.empty((4, rows, 4)), np.empty((n_acc, rows, 3)), np.empty((n_orientation, rows, 4))
+
+
+def reading_fields(C, acc, A, orientation, Q) -> dict:
+    """kernel.reading's arrays by name (views, leading axis the field): READING_FIELDS, "acc"
+    and "orientation" {IMU name: its array}."""
+    return {**dict(zip(READING_FIELDS, C, strict=True)), "acc": dict(zip(acc, A, strict=True)),
+            "orientation": dict(zip(orientation, Q, strict=True))}
 
 
 def _four(first: int) -> slice:
@@ -188,10 +217,8 @@ COLUMNS = {"upper_z": _four(0), "upper_v": _four(4), "lower_z": _four(8), "lower
            "stroke": _four(kernel.OUT_STROKE), "rel_v": _four(kernel.OUT_REL_V),
            "damper_force": _four(kernel.OUT_DAMPER), "end_stop_force": _four(kernel.OUT_STOP)}
 IMU_COLUMNS = {name: kernel.OUT_IMU + 10 * i for i, name in enumerate(IMU_NAMES)}
-# readings()' columns: the corners', then per IMU specific force (3) and quaternion x y z w (4)
-READING_COLUMNS = {"stroke": _four(0), "rel_v": _four(4), "damper_force": _four(8),
-                   "end_stop_force": _four(12)}
-READING_IMU = {name: kernel.READ_IMU + 7 * i for i, name in enumerate(IMU_NAMES)}
+# readings()' corner fields (kernel.reading's C)
+READING_FIELDS = ("stroke", "rel_v", "damper_force", "end_stop_force")
 
 
 def channels(out: np.ndarray) -> dict:

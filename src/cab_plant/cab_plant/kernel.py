@@ -245,24 +245,37 @@ def run(z, TT, Srel, kinds, P, S, TX, TF, TN, stop, cmds, roads, failsafe, subst
     return near
 
 
+@njit(cache=True, inline="always")
+def _force(a0, a1, a2, phi, th, g, out):
+    """Specific force in the sensor frame R^T (a + g e_z), R = Ry(th) Rx(phi), into out[0:3];
+    a = a0 a1 a2 (heading frame)."""
+    cp, sp = math.cos(phi), math.sin(phi)
+    ct, s_t = math.cos(th), math.sin(th)
+    vz = a2 + g
+    out[0] = ct * a0 - s_t * vz
+    out[1] = cp * a1 + sp * s_t * a0 + sp * ct * vz
+    out[2] = -sp * a1 + cp * s_t * a0 + cp * ct * vz
+
+
+@njit(cache=True, inline="always")
+def _orientation(half_phi, half_th, half_psi, out, at):
+    """The quaternion x y z w of Rz(psi) Ry(th) Rx(phi) into out[at:at + 4]."""
+    cr, sr = math.cos(half_phi), math.sin(half_phi)
+    ch, sh = math.cos(half_th), math.sin(half_th)
+    cy, sy = math.cos(half_psi), math.sin(half_psi)
+    out[at] = sr * ch * cy - cr * sh * sy
+    out[at + 1] = cr * sh * cy + sr * ch * sy
+    out[at + 2] = cr * ch * sy - sr * sh * cy
+    out[at + 3] = cr * ch * cy + sr * sh * sy
+
+
 @njit(cache=True)
 def imu_reading(a, ang, g, out):
-    """Specific force in the sensor frame R^T (a + g e_z), R = Ry(th) Rx(phi), into out[0:3] and
-    the quaternion x y z w of Rz(psi) Ry(th) Rx(phi) into out[3:7]; a = ax, ay, az (heading
-    frame), ang = phi, th, phi/2, th/2, psi/2 (rad)."""
-    cp, sp = math.cos(ang[0]), math.sin(ang[0])
-    ct, s_t = math.cos(ang[1]), math.sin(ang[1])
-    vz = a[2] + g
-    out[0] = ct * a[0] - s_t * vz
-    out[1] = cp * a[1] + sp * s_t * a[0] + sp * ct * vz
-    out[2] = -sp * a[1] + cp * s_t * a[0] + cp * ct * vz
-    cr, sr = math.cos(ang[2]), math.sin(ang[2])
-    ch, sh = math.cos(ang[3]), math.sin(ang[3])
-    cy, sy = math.cos(ang[4]), math.sin(ang[4])
-    out[3] = sr * ch * cy - cr * sh * sy
-    out[4] = cr * sh * cy + sr * ch * sy
-    out[5] = cr * ch * sy - sr * sh * cy
-    out[6] = cr * ch * cy + sr * sh * sy
+    """Specific force in the sensor frame (_force) into out[0:3] and the orientation quaternion
+    x y z w (_orientation) into out[3:7]; a = ax, ay, az (heading frame), ang = phi, th, phi/2,
+    th/2, psi/2 (rad)."""
+    _force(a[0], a[1], a[2], ang[0], ang[1], g, out)
+    _orientation(ang[2], ang[3], ang[4], out, 3)
 
 
 @njit(cache=True)
@@ -360,39 +373,60 @@ def outputs_parallel(X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
         _outputs_block(b, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out)
 
 
-# readings(): stroke, rel_v, damper force, end-stop force (4 each), then per IMU specific force
-# (3) and quaternion x y z w (4): what the plant publishes on /cab/damper/applied, /cab/end_stops
-# and the IMUs' linear_acceleration and orientation; from Y's columns READ_Y alone
-READ_IMU = 16
-NREAD = READ_IMU + 7 * N_IMU
-READ_Y = np.array([N_MOUNT + m * N_IMU + k for m in (0, 1, 2, 6, 7, 8, 9, 10)
-                   for k in range(N_IMU)])
+# readings(): what the plant publishes on /cab/damper/applied and /cab/end_stops (stroke, rel_v,
+# damper force, end-stop force) and, of chosen IMUs, their linear_acceleration (specific force)
+# and orientation, each field an array of its own (structure of arrays). Y's columns
+# read_columns() alone: per IMU of its specific force ax ay az phi th, per IMU of its
+# orientation phi/2 th/2 psi/2.
+READ_ACC_ROWS, READ_QUAT_ROWS = (0, 1, 2, 6, 7), (8, 9, 10)
+
+
+def read_columns(acc, quat) -> np.ndarray:
+    """Columns of the sensor outputs (NOUT_Y) that readings() uses for the specific force of the
+    IMUs `acc` and the orientation of the IMUs `quat` (IMU indices)."""
+    return np.array([N_MOUNT + m * N_IMU + k for k in acc for m in READ_ACC_ROWS]
+                    + [N_MOUNT + m * N_IMU + k for k in quat for m in READ_QUAT_ROWS],
+                    dtype=np.int64)
 
 
 @njit(cache=True)
-def _readings_block(b, per, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
-    """Rows b * BLOCK ... of readings()."""
-    w, sv, y, a, ang, f = _buffers(Y.shape[2])
-    for r in range(b * BLOCK, min(X.shape[0], (b + 1) * BLOCK)):
-        o = out[r]
-        v = r // per
-        i = v if P.shape[0] > 1 else 0
-        _sparse_matvec(X[r], Srel[0], Srel[1], Srel[2][v if Srel[2].shape[0] > 1 else 0], sv)
-        _corners(r, i, X, U, S, FS, sv, kinds, P, TX, TF, TN, stop, w, o, 0)
-        _matvec(w, Y[v if Y.shape[0] > 1 else 0], y)
-        for k in range(N_IMU):
-            _imu(y, 0, 3, k, g, a, ang, f)
-            for m in range(7):
-                o[READ_IMU + 7 * k + m] = f[m]
+def read_buffers(ny):
+    """Work buffers of reading(): _buffers' and the corners' 16 values."""
+    w, sv, y, a, ang, f = _buffers(ny)
+    return w, sv, y, a, ang, f, np.empty(16)
+
+
+@njit(cache=True, inline="always")
+def reading(r, i, v, o, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, C, A, Q, buffers):
+    """Readings row o (C (4, R, 4) stroke, rel_v, damper force, end-stop force; A (NA, R, 3)
+    specific forces, Q (NQ, R, 4) orientations) of the instant in row r of X, U, S, FS (as for
+    outputs()), parameters of variant i, matrix rows of variant v (Srel by its non-zeros, ptr,
+    idx, val (NS, nnz); Y (NY, ., read_columns)). The same sums as outputs() of these columns."""
+    w, sv, y, a, ang, f, o16 = buffers
+    ptr, idx, val = Srel
+    _sparse_matvec(X[r], ptr, idx, val[v if val.shape[0] > 1 else 0], sv)
+    _corners(r, i, X, U, S, FS, sv, kinds, P, TX, TF, TN, stop, w, o16, 0)
+    for q in range(4):
+        for c in range(4):
+            C[q, o, c] = o16[4 * q + c]
+    _matvec(w, Y[v if Y.shape[0] > 1 else 0], y)
+    na = A.shape[0]
+    for j in range(na):
+        b = 5 * j
+        _force(y[b], y[b + 1], y[b + 2], y[b + 3], y[b + 4], g, A[j, o])
+    for j in range(Q.shape[0]):
+        b = 5 * na + 3 * j
+        _orientation(y[b], y[b + 1], y[b + 2], Q[j, o], 0)
 
 
 @njit(cache=True, nogil=True)
-def readings(per, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
-    """The published readings (layout: NREAD) of each row, rows v * per ... (v + 1) * per - 1
-    being instants of variant v (its parameter rows, when there are more than one): X (R, NX),
-    U (R, 9), S (R, 4, 3), FS (R,) as for outputs(); Srel by its non-zero entries (ptr, idx,
-    val (NS, nnz)) as _sparse_matvec takes them, Y the sensor matrices' READ_Y columns
-    -> out (R, NREAD). Without the GIL: threads may compute other variants
+def readings(per, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, C, A, Q):
+    """reading() of each row, rows v * per ... (v + 1) * per - 1 being instants of variant v
+    (its parameter rows, when there are more than one): X (R, NX), U (R, 9), S (R, 4, 3),
+    FS (R,) -> C, A, Q (., R, .). Without the GIL: threads may compute other variants
     meanwhile."""
-    for b in range((X.shape[0] + BLOCK - 1) // BLOCK):
-        _readings_block(b, per, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out)
+    buffers = read_buffers(Y.shape[2])
+    for r in range(X.shape[0]):
+        v = r // per
+        reading(r, v if P.shape[0] > 1 else 0, v, r, X, U, S, FS, Srel, Y, kinds, P, TX, TF,
+                TN, stop, g, C, A, Q, buffers)

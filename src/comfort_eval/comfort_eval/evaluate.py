@@ -57,22 +57,41 @@ class EvalError(Exception):
     """A bag that cannot be evaluated; the message names the bag and the problem."""
 
 
+# the Imu fields each role's metrics read: the vibration IMU (ISO 2631), the floor's and the
+# front axle's lateral acceleration, the cab CoG's attitude and lateral acceleration, the
+# chassis CoG's attitude (the cab's relative roll)
+ROLE_FIELDS = {"vibration": ("linear_acceleration",), "floor": ("linear_acceleration",),
+               "axle": ("linear_acceleration",), "cog": ("linear_acceleration", "orientation"),
+               "attitude": ("orientation",)}
+_IMU_ROLES = {N.IMU_FLOOR_FRONT_RIGHT: "floor", N.IMU_CAB_COG: "cog",
+              N.IMU_CHASSIS_COG: "attitude", N.IMU_FRONT_AXLE: "axle"}
+
+
+def imu_fields(imu_topic: str = N.IMU_B_PILLAR) -> dict:
+    """{IMU topic: the Imu fields evaluate_run reads of it} (for in-process runs that compute
+    no more than what is read: run_from_arrays takes these alone)."""
+    return {t: ROLE_FIELDS[r] for t, r in {imu_topic: "vibration", **_IMU_ROLES}.items()}
+
+
 def _imu_columns(role: str):
     """decoded Imu batch (cdr.decode_imu) -> (stamps, the columns `role` keeps)."""
     def reduce(d):
-        acc, q = d["linear_acceleration"], d["orientation"]
         if role == "vibration":
-            return d["stamp_ns"], {"acc": acc}
+            return d["stamp_ns"], {"acc": d["linear_acceleration"]}
         if role in ("floor", "axle"):
-            return d["stamp_ns"], {"acc_y": acc[:, 1]}
+            return d["stamp_ns"], {"acc_y": d["linear_acceleration"][:, 1]}
+        q = d["orientation"]
         norm = np.sqrt(np.einsum("ij,ij->i", q, q))
         if np.any(~(np.abs(norm - 1.0) < 0.01)):  # also NaN
             i = int(np.flatnonzero(~(np.abs(norm - 1.0) < 0.01))[0])
             raise cdr.LayoutError(
                 f"orientation of message {i} (of its batch) is not a unit quaternion "
                 f"(norm {norm[i]:.3g}; 0 = the IMU does not report orientation)")
-        roll, pitch = roll_pitch(q)  # cab / chassis CoG: attitude as two float32 columns
-        return d["stamp_ns"], {"roll": roll, "pitch": pitch, "acc_y": acc[:, 1]}
+        roll, pitch = roll_pitch(q)  # attitude as two float32 columns
+        if role == "attitude":
+            return d["stamp_ns"], {"roll": roll, "pitch": pitch}
+        return d["stamp_ns"], {"roll": roll, "pitch": pitch,
+                               "acc_y": d["linear_acceleration"][:, 1]}
 
     return cdr.decode_imu, reduce
 
@@ -249,10 +268,7 @@ def _readers(imu_topic: str, commands=()) -> dict:
     return {
         **{t: _joint_columns(N.CORNERS, ("effort",)) for t in commands},
         imu_topic: _imu_columns("vibration"),
-        N.IMU_FLOOR_FRONT_RIGHT: _imu_columns("floor"),
-        N.IMU_CAB_COG: _imu_columns("cog"),
-        N.IMU_CHASSIS_COG: _imu_columns("cog"),
-        N.IMU_FRONT_AXLE: _imu_columns("axle"),
+        **{t: _imu_columns(r) for t, r in _IMU_ROLES.items()},
         N.DAMPER_APPLIED: _joint_columns(N.CORNERS, ("position", "velocity", "effort")),
         N.END_STOPS: _joint_columns(N.CORNERS, ("effort",)),
         N.STEERING: _joint_columns(N.STEERING_NAMES, ("position",)),

@@ -1,8 +1,8 @@
 """Many cases at once: one cab_plant.core.Core of N variants stepped in closed loop with the
 laws compiled (engine.kernel), the same lockstep order as `loop.run_case` (sensor frame k, the
 law's command for it, the step to k + 1 with it); what the plant publishes of the dampers,
-end stops and IMUs at every instant after (cab_plant.core.Core.readings, a variant's instants at
-once).
+end stops and IMUs that comfort_eval reads, computed in the loop at every instant
+(cab_plant.kernel.reading).
 
 For cases with one controller, no switches, no sensor noise or latency (the mux then forwards
 the law's command unchanged, and the sensor frame is the model's output): grouped by what a
@@ -11,23 +11,22 @@ family. Within a group the seeds, scenarios, road options and gains vary. The nu
 of `run_case` up to the last bits of a sum's order (a 4x4 @ 4 product).
 """
 
+import copy
 import threading
 
 import numpy as np
 
 from cab_controller.laws import make_law
 from cab_controller.presets import PRESETS
-from cab_plant.core import READING_COLUMNS, READING_IMU, Core
+from cab_plant.core import Core, reading_fields, reading_outputs
 from cab_plant.linear import NX
 from cab_plant.params import IMUS, truck_params
 from cabrig_common import names as N
+from comfort_eval.evaluate import imu_fields
 
 from .case import Case
 from .kernel import closed_loop, pack
 from .loop import road_samples
-
-_IMU = [(IMUS[key][0], b) for key, b in READING_IMU.items()]
-
 
 # the families engine.kernel.pack has in array form (the thesis's laws, without layers); the
 # others (cab_controller.beyond) run through the protocol loop
@@ -46,55 +45,87 @@ def group_key(case: Case) -> tuple:
             tuple(sorted(case.vehicle.items())), p.family, p.semi_active)
 
 
-class Roads:
-    """The road rig's samples of each road realisation, built once however many variants (and
-    threads) drive it: key (scenario, seed, speed, options, vehicle, steps)."""
+class Shared:
+    """What the batches of one simulate() share, built once however many variants (and
+    threads) use it: the road rig's samples of each road realisation (key scenario, seed,
+    speed, options, vehicle, steps) and the model of each group (its matrices: a copy per
+    batch, which steps its own state)."""
 
     def __init__(self):
-        self._built: dict = {}
+        self._roads: dict = {}
+        self._cores: dict = {}
         self._lock = threading.Lock()
 
     def samples(self, case: Case, vehicle: dict) -> tuple:
         key = (case.scenario, case.seed, case.speed, tuple(sorted(case.road.items())),
                tuple(sorted(case.vehicle.items())), case.steps)
         with self._lock:
-            if key not in self._built:
-                self._built[key] = road_samples(case.road_scenario(vehicle), case.steps)
-            return self._built[key]
+            if key not in self._roads:
+                self._roads[key] = road_samples(case.road_scenario(vehicle), case.steps)
+            return self._roads[key]
+
+    def core(self, case: Case, vehicle: dict, n: int) -> Core:
+        """A Core of n variants of the case's vehicle, hardware and speed, at rest."""
+        key = (case.hardware_pair, case.plant_speed, case.vehicle_configuration,
+               tuple(sorted(case.vehicle.items())), n)
+        with self._lock:
+            if key not in self._cores:
+                params = truck_params(vehicle, case.vehicle_configuration)
+                self._cores[key] = Core([params] * n, *case.hardware_pair, case.plant_speed,
+                                        shared=True)
+            core = copy.deepcopy(self._cores[key])
+        core.reset()   # its state views into its own work buffer again
+        return core
 
 
-def run_batch(cases: list[Case], roads: Roads | None = None):
+def _read_imus() -> tuple[tuple, tuple]:
+    """The IMUs (cab_plant names) whose specific force and whose orientation comfort_eval
+    reads (evaluate.imu_fields): the readings compute these alone."""
+    fields = imu_fields()
+    acc = tuple(k for k, (t, _) in IMUS.items() if "linear_acceleration" in fields.get(t, ()))
+    quat = tuple(k for k, (t, _) in IMUS.items() if "orientation" in fields.get(t, ()))
+    return acc, quat
+
+
+READ_ACC, READ_ORIENTATION = _read_imus()
+
+
+def run_batch(cases: list[Case], shared: Shared | None = None, record: bool = False):
     """The decoded topics comfort_eval evaluates (evaluate.run_from_arrays) of each case of
-    one group (group_key), one case after the other (a generator: each case's readings are
-    computed when asked for, to be evaluated while in the cache). The compiled parts release
-    the GIL: threads may run other groups meanwhile."""
-    roads = Roads() if roads is None else roads
+    one group (group_key), a list in the cases' order: of the IMUs only the fields it reads.
+    The compiled loop releases the GIL: threads may run other groups meanwhile. record: also
+    the states and hardware states of every instant (X (N, K + 1, NX), SS (N, K + 1, 4, 3)),
+    and the Core, returned after the list."""
+    shared = Shared() if shared is None else shared
     vehicle = cases[0].vehicle_dict()
-    front, rear = cases[0].hardware_pair
     n_var, steps = len(cases), cases[0].steps
-    params = truck_params(vehicle, cases[0].vehicle_configuration)
-    core = Core([params] * n_var, front, rear, cases[0].plant_speed, shared=True)
+    core = shared.core(cases[0], vehicle, n_var)
     laws = pack([make_law(c.preset, vehicle, **c.gains) for c in cases])
     u = np.empty((steps + 1, n_var, 9))
     for i, c in enumerate(cases):
-        z, zdot, steer = roads.samples(c, vehicle)
+        z, zdot, steer = shared.samples(c, vehicle)
         u[:, i, :4], u[:, i, 4:8], u[:, i, 8] = z, zdot, steer
-    X = np.empty((n_var, steps + 1, NX))
-    SS = np.empty((n_var, steps + 1, 4, 3))
+    k = steps + 1
+    X = np.empty((n_var if record else 0, k, NX))
+    SS = np.empty((n_var if record else 0, k, 4, 3))
+    out = reading_outputs(n_var * k, len(READ_ACC), len(READ_ORIENTATION))
     closed_loop(*core.kernel_arrays(), u, core.mount_velocity_matrix(), *laws,
-                core.substeps, core.stop_substeps, core.dt, X, SS)
-    stamps = np.arange(steps + 1, dtype=np.int64) * N.DT_NS
-    exact = np.zeros((1, steps + 1), bool)
-    c = READING_COLUMNS
+                core.substeps, core.stop_substeps, core.dt,
+                core.reading_arrays(READ_ACC, READ_ORIENTATION), *out, X, SS)
+    C, A, Q = (a.reshape(a.shape[0], n_var, k, a.shape[2]) for a in out)
+    r = reading_fields(C, READ_ACC, A, READ_ORIENTATION, Q)
+    stamps = np.arange(k, dtype=np.int64) * N.DT_NS
+    runs = []
     for i in range(n_var):
-        road = u[:, i:i + 1].transpose(1, 0, 2).copy()
-        road[:, 0] = 0.0   # the readings at t = 0 see the road of no step yet (Core.reset)
-        r = core.readings(X[i:i + 1], road, SS[i:i + 1], exact, first=i)[0]
-        d = {N.DAMPER_APPLIED: {"stamp_ns": stamps, "position": r[:, c["stroke"]],
-                                "velocity": r[:, c["rel_v"]], "effort": r[:, c["damper_force"]]},
-             N.END_STOPS: {"stamp_ns": stamps, "effort": r[:, c["end_stop_force"]]},
+        d = {N.DAMPER_APPLIED: {"stamp_ns": stamps, "position": r["stroke"][i],
+                                "velocity": r["rel_v"][i], "effort": r["damper_force"][i]},
+             N.END_STOPS: {"stamp_ns": stamps, "effort": r["end_stop_force"][i]},
              N.STEERING: {"stamp_ns": stamps, "position": u[:, i, 8:9]}}
-        for topic, b in _IMU:
-            d[topic] = {"stamp_ns": stamps, "linear_acceleration": r[:, b:b + 3],
-                        "orientation": r[:, b + 3:b + 7]}
-        yield d
+        for key, (topic, _) in IMUS.items():
+            fields = {"linear_acceleration": r["acc"].get(key),
+                      "orientation": r["orientation"].get(key)}
+            fields = {f: a[i] for f, a in fields.items() if a is not None}
+            if fields:
+                d[topic] = {"stamp_ns": stamps, **fields}
+        runs.append(d)
+    return (runs, X, SS, core) if record else runs

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from comfort_eval.evaluate import evaluate_run, run_from_arrays
 
-from .batch import Roads, batchable, group_key, run_batch
+from .batch import Shared, batchable, group_key, run_batch
 from .case import Case, check_cases
 from .loop import run_case
 from .topics import evaluate_recording
@@ -32,9 +32,9 @@ def _one(args) -> dict:
     return evaluate_recording(rec, bag, baseline_av)
 
 
-def _batch(cases: list[Case], baselines: list, roads: Roads) -> list[dict]:
+def _batch(cases: list[Case], baselines: list, shared: Shared) -> list[dict]:
     return [evaluate_run(run_from_arrays(c.label, d, [(0, c.preset)]), b)
-            for c, d, b in zip(cases, run_batch(cases, roads), baselines, strict=True)]
+            for c, d, b in zip(cases, run_batch(cases, shared), baselines, strict=True)]
 
 
 def _plan(cases: list[Case], bag_dir, workers: int) -> tuple[list, list]:
@@ -107,14 +107,14 @@ def simulate(cases, *, workers: int | None = None, progress: bool = True, bag_di
             for (idx, _), rec in zip(jobs, pool.map(_one, [a for _, a in jobs]), strict=True):
                 done(idx, [rec])
     # the batches in threads of this process: the compiled loop and readings release the GIL
-    roads = Roads()
+    shared = Shared()
     jobs = [(idx, [cases[i] for i in idx], [baseline_av[i] for i in idx]) for idx in parts]
     if workers == 1 or len(jobs) == 1:
         for idx, cs, bs in jobs:
-            done(idx, _batch(cs, bs, roads))
+            done(idx, _batch(cs, bs, shared))
         return results
     with ThreadPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
-        futures = [(idx, pool.submit(_batch, cs, bs, roads)) for idx, cs, bs in jobs]
+        futures = [(idx, pool.submit(_batch, cs, bs, shared)) for idx, cs, bs in jobs]
         for idx, fut in futures:
             done(idx, fut.result())
     return results
