@@ -90,6 +90,36 @@ def test_batched_variants_are_the_protocol_loop():
     assert json.dumps(threaded) == json.dumps(batched)
 
 
+def test_the_loop_readings_are_the_plants_to_the_bit():
+    """The compiled loop computes the readings as it steps (engine.batch); they are
+    Core.readings of the loop's own states (which tests/cab_plant/test_readings.py holds
+    against the plant's outputs()) to the bit, and what run_batch gives comfort_eval."""
+    import numpy as np
+
+    from cab_plant.params import IMUS
+    from cabrig_common import names as N
+    from cabrig_study.engine.batch import READ_ACC, READ_ORIENTATION, loop_batch, run_batch
+
+    cases = [Case("badly", "skyhook_semi_c5", seed=s, duration=0.5, gains={"c_sky": 4e3 * s})
+             for s in range(1, 4)]
+    core, u, got, X, SS = loop_batch(cases, record=True)
+    road = u.transpose(1, 0, 2).copy()
+    road[:, 0] = 0.0   # at t = 0 no step's road yet (Core.reset)
+    want = core.readings(X, road, SS, np.zeros(X.shape[:2], bool), acc=READ_ACC,
+                         orientation=READ_ORIENTATION)
+    assert set(READ_ACC) == {"b_pillar", "floor_front_right", "cab_cog", "front_axle"}
+    assert set(READ_ORIENTATION) == {"cab_cog", "chassis_cog"}
+    for key in ("stroke", "rel_v", "damper_force", "end_stop_force"):
+        np.testing.assert_array_equal(got[key], want[key], err_msg=key)
+    for kind in ("acc", "orientation"):
+        for name in want[kind]:
+            np.testing.assert_array_equal(got[kind][name], want[kind][name], err_msg=name)
+    (run, *_) = run_batch(cases)
+    np.testing.assert_array_equal(run[IMUS["cab_cog"][0]]["orientation"],
+                                  want["orientation"]["cab_cog"][0])
+    np.testing.assert_array_equal(run[N.DAMPER_APPLIED]["effort"], want["damper_force"][0])
+
+
 def test_a_switch_logged_off_its_step_is_placed_on_it(tmp_path):
     """The recorder logs /cab/controller/active at its receive clock, up to its lead off the
     switch step; comfort_eval places the switch on the step the damper command shows."""

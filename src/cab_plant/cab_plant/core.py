@@ -68,7 +68,7 @@ class Core:
             Acc = np.hstack([a[NQ:NQ + NW], b[NQ:NQ + NW]]).T        # (NX + NU, NW)
             Y.append(np.vstack([S[:NX], np.zeros((NU_ROAD + 4, S.shape[1]))]) + Acc @ S[NX:])
         self._Y = _common(np.stack(Y))
-        self._read = None   # readings()' Srel (by non-zeros) and columns of Y, on first use
+        self._read = None   # readings()' Srel by non-zeros, on first use
         self._stop = np.array([[p.cab[k] for k in ("stop_clearance", "k_stop",
                                                    "stop_progression", "c_stop")]
                                for p in params])
@@ -96,11 +96,13 @@ class Core:
         for compiled loops that step the model themselves (cabrig_study.engine.kernel)."""
         return self._model()
 
-    def mount_velocity_matrix(self) -> np.ndarray:
-        """(NX, 8) M of variant 0: [upper_v, lower_v] = x @ M, the sensor matrix's mount
-        velocity columns (they depend on the state alone; the same row-wise sum as outputs)."""
+    def mount_velocity_columns(self) -> tuple:
+        """[upper_v, lower_v] = x @ M of variant 0, M (NX, 8) the sensor matrix's mount
+        velocity columns (they depend on the state alone) by its non-zeros (ptr, idx, val)
+        for kernel._sparse_matvec: the same numbers as outputs()."""
         cols = np.r_[COLUMNS["upper_v"], COLUMNS["lower_v"]]
-        return np.ascontiguousarray(self._Y[0][:NX, cols])
+        ptr, idx, val = _by_columns(self._Y[:1, :NX, cols])
+        return ptr, idx, val[0]
 
     def step(self, command: np.ndarray, road0: np.ndarray, road1: np.ndarray,
              failsafe: bool = False) -> None:
@@ -165,11 +167,11 @@ class Core:
         def rows(a):   # the variants' parameter rows
             return a if a.shape[0] == 1 else a[first:first + n]
 
+        Y = _read_matrix(rows(self._Y), [IMU_NAMES.index(k) for k in acc],
+                         [IMU_NAMES.index(k) for k in orientation])
         ptr, idx, val = self._read
-        cols = kernel.read_columns([IMU_NAMES.index(k) for k in acc],
-                                   [IMU_NAMES.index(k) for k in orientation])
-        return ((ptr, idx, rows(val)), np.ascontiguousarray(rows(self._Y)[:, :, cols]),
-                hw.kinds, *(rows(a) for a in (hw.P, hw.TX, hw.TF, hw.TN, self._stop)), G)
+        return ((ptr, idx, rows(val)), Y, hw.kinds,
+                *(rows(a) for a in (hw.P, hw.TX, hw.TF, hw.TN, self._stop)), G)
 
     def readings(self, X: np.ndarray, road: np.ndarray, hw_state: np.ndarray,
                  failsafe: np.ndarray, first: int = 0, acc=IMU_NAMES,
@@ -237,6 +239,23 @@ def _by_columns(M: np.ndarray) -> tuple:
     cols, rows = np.nonzero(np.any(M != 0, axis=0).T)     # column-major, rows increasing
     ptr = np.searchsorted(cols, np.arange(M.shape[2] + 1)).astype(np.int64)
     return ptr, rows.astype(np.int64), np.ascontiguousarray(M[:, rows, cols])
+
+
+def _read_matrix(Y: np.ndarray, acc: list, quat: list) -> tuple:
+    """kernel.reading's Y for the IMUs (indices) acc and quat from the sensor matrices
+    Y (NY, ., NOUT_Y): their read_columns, each distinct one once, by non-zeros; where each
+    IMU's values and angles are among them."""
+    cols = kernel.read_columns(acc, quat)
+    sel = Y[:, :, cols]
+    _, first, slot = np.unique(sel.transpose(2, 0, 1).reshape(cols.size, -1), axis=0,
+                               return_index=True, return_inverse=True)
+    slot = slot.reshape(-1)
+    ptr, idx, val = _by_columns(sel[:, :, first])
+    na = len(acc)
+    of_acc, of_quat = slot[:5 * na].reshape(na, 5), slot[5 * na:].reshape(len(quat), 3)
+    angle = np.unique(np.concatenate([of_acc[:, 3:].ravel(), of_quat.ravel()]))
+    return (ptr, idx, val, np.ascontiguousarray(of_acc[:, :3]),
+            np.searchsorted(angle, of_acc[:, 3:]), np.searchsorted(angle, of_quat), angle)
 
 
 def _common(M: np.ndarray) -> np.ndarray:

@@ -246,11 +246,9 @@ def run(z, TT, Srel, kinds, P, S, TX, TF, TN, stop, cmds, roads, failsafe, subst
 
 
 @njit(cache=True, inline="always")
-def _force(a0, a1, a2, phi, th, g, out):
+def _force(a0, a1, a2, cp, sp, ct, s_t, g, out):
     """Specific force in the sensor frame R^T (a + g e_z), R = Ry(th) Rx(phi), into out[0:3];
-    a = a0 a1 a2 (heading frame)."""
-    cp, sp = math.cos(phi), math.sin(phi)
-    ct, s_t = math.cos(th), math.sin(th)
+    a = a0 a1 a2 (heading frame), cp, sp = cos, sin phi, ct, s_t = cos, sin th."""
     vz = a2 + g
     out[0] = ct * a0 - s_t * vz
     out[1] = cp * a1 + sp * s_t * a0 + sp * ct * vz
@@ -258,11 +256,9 @@ def _force(a0, a1, a2, phi, th, g, out):
 
 
 @njit(cache=True, inline="always")
-def _orientation(half_phi, half_th, half_psi, out, at):
-    """The quaternion x y z w of Rz(psi) Ry(th) Rx(phi) into out[at:at + 4]."""
-    cr, sr = math.cos(half_phi), math.sin(half_phi)
-    ch, sh = math.cos(half_th), math.sin(half_th)
-    cy, sy = math.cos(half_psi), math.sin(half_psi)
+def _orientation(cr, sr, ch, sh, cy, sy, out, at):
+    """The quaternion x y z w of Rz(psi) Ry(th) Rx(phi) into out[at:at + 4] from the cosines
+    and sines of phi/2 (cr, sr), th/2 (ch, sh), psi/2 (cy, sy)."""
     out[at] = sr * ch * cy - cr * sh * sy
     out[at + 1] = cr * sh * cy + sr * ch * sy
     out[at + 2] = cr * ch * sy - sr * sh * cy
@@ -274,8 +270,10 @@ def imu_reading(a, ang, g, out):
     """Specific force in the sensor frame (_force) into out[0:3] and the orientation quaternion
     x y z w (_orientation) into out[3:7]; a = ax, ay, az (heading frame), ang = phi, th, phi/2,
     th/2, psi/2 (rad)."""
-    _force(a[0], a[1], a[2], ang[0], ang[1], g, out)
-    _orientation(ang[2], ang[3], ang[4], out, 3)
+    _force(a[0], a[1], a[2], math.cos(ang[0]), math.sin(ang[0]), math.cos(ang[1]),
+           math.sin(ang[1]), g, out)
+    _orientation(math.cos(ang[2]), math.sin(ang[2]), math.cos(ang[3]), math.sin(ang[3]),
+                 math.cos(ang[4]), math.sin(ang[4]), out, 3)
 
 
 @njit(cache=True)
@@ -375,9 +373,10 @@ def outputs_parallel(X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, out):
 
 # readings(): what the plant publishes on /cab/damper/applied and /cab/end_stops (stroke, rel_v,
 # damper force, end-stop force) and, of chosen IMUs, their linear_acceleration (specific force)
-# and orientation, each field an array of its own (structure of arrays). Y's columns
-# read_columns() alone: per IMU of its specific force ax ay az phi th, per IMU of its
-# orientation phi/2 th/2 psi/2.
+# and orientation, each field an array of its own (structure of arrays). Of the sensor matrix
+# only the columns read_columns(): per IMU of its specific force ax ay az phi th, per IMU of its
+# orientation phi/2 th/2 psi/2; each distinct column once (the cab's IMUs share their angles),
+# by its non-zero entries.
 READ_ACC_ROWS, READ_QUAT_ROWS = (0, 1, 2, 6, 7), (8, 9, 10)
 
 
@@ -390,33 +389,41 @@ def read_columns(acc, quat) -> np.ndarray:
 
 
 @njit(cache=True)
-def read_buffers(ny):
-    """Work buffers of reading(): _buffers' and the corners' 16 values."""
-    w, sv, y, a, ang, f = _buffers(ny)
-    return w, sv, y, a, ang, f, np.empty(16)
+def read_buffers(ny, nt):
+    """Work buffers of reading(): w = [x, road, forces], [stroke, rel_v], the ny distinct
+    outputs, cosines and sines of the nt angles, the corners' 16 values."""
+    return (np.empty(NX + NU_ROAD + NU_F), np.empty(8), np.empty(ny), np.empty(nt),
+            np.empty(nt), np.empty(16))
 
 
 @njit(cache=True, inline="always")
 def reading(r, i, v, o, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, C, A, Q, buffers):
     """Readings row o (C (4, R, 4) stroke, rel_v, damper force, end-stop force; A (NA, R, 3)
     specific forces, Q (NQ, R, 4) orientations) of the instant in row r of X, U, S, FS (as for
-    outputs()), parameters of variant i, matrix rows of variant v (Srel by its non-zeros, ptr,
-    idx, val (NS, nnz); Y (NY, ., read_columns)). The same sums as outputs() of these columns."""
-    w, sv, y, a, ang, f, o16 = buffers
+    outputs()), parameters of variant i, matrix rows of variant v: Srel by its non-zeros
+    (ptr, idx, val (NS, nnz)), Y = (ptr, idx, val (NY, nnz)) of the distinct columns, then
+    per IMU of A the columns of ax ay az (NA, 3) and the angles of phi, th (NA, 2), per IMU of
+    Q the angles of phi/2 th/2 psi/2 (NQ, 3), and the column of each angle (NT,)
+    (Core.reading_arrays). The same sums as outputs() of these columns (without their zero
+    terms)."""
+    w, sv, y, cs, sn, o16 = buffers
     ptr, idx, val = Srel
     _sparse_matvec(X[r], ptr, idx, val[v if val.shape[0] > 1 else 0], sv)
     _corners(r, i, X, U, S, FS, sv, kinds, P, TX, TF, TN, stop, w, o16, 0)
     for q in range(4):
         for c in range(4):
             C[q, o, c] = o16[4 * q + c]
-    _matvec(w, Y[v if Y.shape[0] > 1 else 0], y)
-    na = A.shape[0]
-    for j in range(na):
-        b = 5 * j
-        _force(y[b], y[b + 1], y[b + 2], y[b + 3], y[b + 4], g, A[j, o])
+    yptr, yidx, yval, acc_at, acc_ang, quat_ang, angle = Y
+    _sparse_matvec(w, yptr, yidx, yval[v if yval.shape[0] > 1 else 0], y)
+    for t in range(angle.size):
+        cs[t], sn[t] = math.cos(y[angle[t]]), math.sin(y[angle[t]])
+    for j in range(A.shape[0]):
+        p, q = acc_ang[j, 0], acc_ang[j, 1]
+        _force(y[acc_at[j, 0]], y[acc_at[j, 1]], y[acc_at[j, 2]], cs[p], sn[p], cs[q], sn[q],
+               g, A[j, o])
     for j in range(Q.shape[0]):
-        b = 5 * na + 3 * j
-        _orientation(y[b], y[b + 1], y[b + 2], Q[j, o], 0)
+        p, q, m = quat_ang[j, 0], quat_ang[j, 1], quat_ang[j, 2]
+        _orientation(cs[p], sn[p], cs[q], sn[q], cs[m], sn[m], Q[j, o], 0)
 
 
 @njit(cache=True, nogil=True)
@@ -425,7 +432,7 @@ def readings(per, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, C, A, Q):
     (its parameter rows, when there are more than one): X (R, NX), U (R, 9), S (R, 4, 3),
     FS (R,) -> C, A, Q (., R, .). Without the GIL: threads may compute other variants
     meanwhile."""
-    buffers = read_buffers(Y.shape[2])
+    buffers = read_buffers(Y[0].size - 1, Y[6].size)
     for r in range(X.shape[0]):
         v = r // per
         reading(r, v if P.shape[0] > 1 else 0, v, r, X, U, S, FS, Srel, Y, kinds, P, TX, TF,

@@ -90,12 +90,11 @@ def _read_imus() -> tuple[tuple, tuple]:
 READ_ACC, READ_ORIENTATION = _read_imus()
 
 
-def run_batch(cases: list[Case], shared: Shared | None = None, record: bool = False):
-    """The decoded topics comfort_eval evaluates (evaluate.run_from_arrays) of each case of
-    one group (group_key), a list in the cases' order: of the IMUs only the fields it reads.
-    The compiled loop releases the GIL: threads may run other groups meanwhile. record: also
-    the states and hardware states of every instant (X (N, K + 1, NX), SS (N, K + 1, 4, 3)),
-    and the Core, returned after the list."""
+def loop_batch(cases: list[Case], shared: Shared | None = None, record: bool = False) -> tuple:
+    """The compiled closed loop of the cases of one group (group_key): (the Core, the roads
+    u (K + 1, N, 9), the readings (Core.readings' dict of READ_ACC and READ_ORIENTATION,
+    (N, K + 1, ...) each), X, SS), X (N, K + 1, NX) and SS (N, K + 1, 4, 3) the states and
+    hardware states of every instant if `record`, else empty."""
     shared = Shared() if shared is None else shared
     vehicle = cases[0].vehicle_dict()
     n_var, steps = len(cases), cases[0].steps
@@ -109,14 +108,21 @@ def run_batch(cases: list[Case], shared: Shared | None = None, record: bool = Fa
     X = np.empty((n_var if record else 0, k, NX))
     SS = np.empty((n_var if record else 0, k, 4, 3))
     out = reading_outputs(n_var * k, len(READ_ACC), len(READ_ORIENTATION))
-    closed_loop(*core.kernel_arrays(), u, core.mount_velocity_matrix(), *laws,
+    closed_loop(*core.kernel_arrays(), u, core.mount_velocity_columns(), *laws,
                 core.substeps, core.stop_substeps, core.dt,
                 core.reading_arrays(READ_ACC, READ_ORIENTATION), *out, X, SS)
     C, A, Q = (a.reshape(a.shape[0], n_var, k, a.shape[2]) for a in out)
-    r = reading_fields(C, READ_ACC, A, READ_ORIENTATION, Q)
-    stamps = np.arange(k, dtype=np.int64) * N.DT_NS
+    return core, u, reading_fields(C, READ_ACC, A, READ_ORIENTATION, Q), X, SS
+
+
+def run_batch(cases: list[Case], shared: Shared | None = None) -> list[dict]:
+    """The decoded topics comfort_eval evaluates (evaluate.run_from_arrays) of each case of
+    one group (group_key), in the cases' order; of the IMUs only the fields it reads. The
+    compiled loop releases the GIL: threads may run other groups meanwhile."""
+    _, u, r, _, _ = loop_batch(cases, shared)
+    stamps = np.arange(u.shape[0], dtype=np.int64) * N.DT_NS
     runs = []
-    for i in range(n_var):
+    for i in range(len(cases)):
         d = {N.DAMPER_APPLIED: {"stamp_ns": stamps, "position": r["stroke"][i],
                                 "velocity": r["rel_v"][i], "effort": r["damper_force"][i]},
              N.END_STOPS: {"stamp_ns": stamps, "effort": r["end_stop_force"][i]},
@@ -128,4 +134,4 @@ def run_batch(cases: list[Case], shared: Shared | None = None, record: bool = Fa
             if fields:
                 d[topic] = {"stamp_ns": stamps, **fields}
         runs.append(d)
-    return (runs, X, SS, core) if record else runs
+    return runs

@@ -1,8 +1,8 @@
 """The closed loop of N variants compiled (numba): per step the mount velocities of each
-variant's state (the plant's own _matvec on the sensor matrix's mount columns, so the same
-numbers as its published state), the law's command (cab_controller.laws in array form, `pack`)
-and cab_plant.kernel.step. The readings comfort_eval evaluates (cab_plant.kernel.reading) are
-computed at every instant as the loop passes it.
+variant's state (the sensor matrix's mount columns, the plant's sums without their zero terms,
+so the same numbers as its published state), the law's command (cab_controller.laws in array
+form, `pack`) and cab_plant.kernel.step. The readings comfort_eval evaluates
+(cab_plant.kernel.reading) are computed at every instant as the loop passes it.
 """
 
 import math
@@ -88,7 +88,7 @@ def _command(kind, i, u, lo, gv, gp, ia, ib, ic, idd, v0, semi, curves, xi, y, o
 def closed_loop(z, TT, Srel, kinds, P, S, TX, TF, TN, stop, roads, Ym, kind, gv, gp, ia, ib,
                 ic, idd, v0, semi, curves, substeps, stop_substeps, dt, read, C, A, Q, X, SS):
     """Steps 0 ... K of N variants (roads (K + 1, N, 9); the model's arrays as
-    Core.kernel_arrays gives them, Ym its mount_velocity_matrix); the readings of every
+    Core.kernel_arrays gives them, Ym its mount_velocity_columns); the readings of every
     instant k of variant i into row i (K + 1) + k of C, A, Q (cab_plant.kernel.reading; `read`
     = Core.reading_arrays), computed while the state is at hand. X (N, K + 1, NX) and SS
     (N, K + 1, 4, 3) get the state and hardware state of every instant unless they are empty.
@@ -100,7 +100,7 @@ def closed_loop(z, TT, Srel, kinds, P, S, TX, TF, TN, stop, roads, Ym, kind, gv,
     xi = np.zeros((n, 2, 4))
     cmd = np.empty((n, 4))
     r_srel, r_y, r_kinds, r_p, r_tx, r_tf, r_tn, r_stop, g = read
-    buffers = kernel.read_buffers(r_y.shape[2])
+    buffers = kernel.read_buffers(r_y[0].size - 1, r_y[6].size)
     no_road = np.zeros((n, roads.shape[2]))   # the readings at t = 0 see no step's road yet
     exact = np.zeros(n, np.bool_)
     record = X.shape[0] > 0
@@ -113,7 +113,7 @@ def closed_loop(z, TT, Srel, kinds, P, S, TX, TF, TN, stop, roads, Ym, kind, gv,
             kernel.reading(i, i if r_p.shape[0] > 1 else 0, i, i * (steps + 1) + k, z, road,
                            S, exact, r_srel, r_y, r_kinds, r_p, r_tx, r_tf, r_tn, r_stop, g,
                            C, A, Q, buffers)
-            kernel._matvec(z[i, :NX], Ym, v)
+            kernel._sparse_matvec(z[i], Ym[0], Ym[1], Ym[2], v)
             _command(kind, i, v[:4], v[4:], gv, gp, ia, ib, ic, idd, v0, semi, curves, xi,
                      y, cmd[i])
         if k < steps:

@@ -10,7 +10,7 @@ from .case import Case
 
 def main() -> None:
     t0 = time.monotonic()
-    list(run_batch([Case("less", "skyhook_semi_c5", duration=0.01)]))
+    run_batch([Case("less", "skyhook_semi_c5", duration=0.01)])
     print(f"cabrig_study.engine kernels ready in {time.monotonic() - t0:.1f} s")
 
 
