@@ -98,11 +98,10 @@ class Core:
 
     def mount_velocity_columns(self) -> tuple:
         """[upper_v, lower_v] = x @ M of variant 0, M (NX, 8) the sensor matrix's mount
-        velocity columns (they depend on the state alone) by its non-zeros (ptr, idx, val)
+        velocity columns (they depend on the state alone) by its non-zeros (ptr, idx, val (1, nnz))
         for kernel._sparse_matvec: the same numbers as outputs()."""
         cols = np.r_[COLUMNS["upper_v"], COLUMNS["lower_v"]]
-        ptr, idx, val = _by_columns(self._Y[:1, :NX, cols])
-        return ptr, idx, val[0]
+        return _by_columns(self._Y[:1, :NX, cols])
 
     def step(self, command: np.ndarray, road0: np.ndarray, road1: np.ndarray,
              failsafe: bool = False) -> None:

@@ -246,23 +246,20 @@ def run(z, TT, Srel, kinds, P, S, TX, TF, TN, stop, cmds, roads, failsafe, subst
 
 
 @njit(cache=True, inline="always")
-def _force(a0, a1, a2, cp, sp, ct, s_t, g, out):
-    """Specific force in the sensor frame R^T (a + g e_z), R = Ry(th) Rx(phi), into out[0:3];
-    a = a0 a1 a2 (heading frame), cp, sp = cos, sin phi, ct, s_t = cos, sin th."""
+def _force(a0, a1, a2, cp, sp, ct, s_t, g):
+    """Specific force in the sensor frame R^T (a + g e_z), R = Ry(th) Rx(phi); a = a0 a1 a2
+    (heading frame), cp, sp = cos, sin phi, ct, s_t = cos, sin th."""
     vz = a2 + g
-    out[0] = ct * a0 - s_t * vz
-    out[1] = cp * a1 + sp * s_t * a0 + sp * ct * vz
-    out[2] = -sp * a1 + cp * s_t * a0 + cp * ct * vz
+    return (ct * a0 - s_t * vz, cp * a1 + sp * s_t * a0 + sp * ct * vz,
+            -sp * a1 + cp * s_t * a0 + cp * ct * vz)
 
 
 @njit(cache=True, inline="always")
-def _orientation(cr, sr, ch, sh, cy, sy, out, at):
-    """The quaternion x y z w of Rz(psi) Ry(th) Rx(phi) into out[at:at + 4] from the cosines
-    and sines of phi/2 (cr, sr), th/2 (ch, sh), psi/2 (cy, sy)."""
-    out[at] = sr * ch * cy - cr * sh * sy
-    out[at + 1] = cr * sh * cy + sr * ch * sy
-    out[at + 2] = cr * ch * sy - sr * sh * cy
-    out[at + 3] = cr * ch * cy + sr * sh * sy
+def _orientation(cr, sr, ch, sh, cy, sy):
+    """The quaternion x y z w of Rz(psi) Ry(th) Rx(phi) from the cosines and sines of phi/2
+    (cr, sr), th/2 (ch, sh), psi/2 (cy, sy)."""
+    return (sr * ch * cy - cr * sh * sy, cr * sh * cy + sr * ch * sy,
+            cr * ch * sy - sr * sh * cy, cr * ch * cy + sr * sh * sy)
 
 
 @njit(cache=True)
@@ -270,10 +267,11 @@ def imu_reading(a, ang, g, out):
     """Specific force in the sensor frame (_force) into out[0:3] and the orientation quaternion
     x y z w (_orientation) into out[3:7]; a = ax, ay, az (heading frame), ang = phi, th, phi/2,
     th/2, psi/2 (rad)."""
-    _force(a[0], a[1], a[2], math.cos(ang[0]), math.sin(ang[0]), math.cos(ang[1]),
-           math.sin(ang[1]), g, out)
-    _orientation(math.cos(ang[2]), math.sin(ang[2]), math.cos(ang[3]), math.sin(ang[3]),
-                 math.cos(ang[4]), math.sin(ang[4]), out, 3)
+    out[0], out[1], out[2] = _force(a[0], a[1], a[2], math.cos(ang[0]), math.sin(ang[0]),
+                                    math.cos(ang[1]), math.sin(ang[1]), g)
+    out[3], out[4], out[5], out[6] = _orientation(
+        math.cos(ang[2]), math.sin(ang[2]), math.cos(ang[3]), math.sin(ang[3]),
+        math.cos(ang[4]), math.sin(ang[4]))
 
 
 @njit(cache=True)
@@ -304,15 +302,15 @@ def _corners(r, i, X, U, S, FS, sv, kinds, P, TX, TF, TN, stop, w, o, col):
 
 
 @njit(cache=True, inline="always")
-def _sparse_matvec(v, ptr, idx, val, out):
+def _sparse_matvec(v, ptr, idx, val, m, out):
     """out = v @ M from M's non-zero entries by columns (column c: rows idx[ptr[c]:ptr[c + 1]],
-    increasing, values val[ptr[c]:ptr[c + 1]]): _matvec's sums in _matvec's order, without
+    increasing, values val[m, ptr[c]:ptr[c + 1]]): _matvec's sums in _matvec's order, without
     the zero terms (which change no finite sum, nor its sign of zero). For a sparse M with
     few columns (Srel: 64 of 264 entries)."""
     for c in range(out.size):
         acc = 0.0
         for j in range(ptr[c], ptr[c + 1]):
-            acc += v[idx[j]] * val[j]
+            acc += v[idx[j]] * val[m, j]
         out[c] = acc
 
 
@@ -408,22 +406,23 @@ def reading(r, i, v, o, X, U, S, FS, Srel, Y, kinds, P, TX, TF, TN, stop, g, C, 
     terms)."""
     w, sv, y, cs, sn, o16 = buffers
     ptr, idx, val = Srel
-    _sparse_matvec(X[r], ptr, idx, val[v if val.shape[0] > 1 else 0], sv)
+    _sparse_matvec(X[r], ptr, idx, val, v if val.shape[0] > 1 else 0, sv)
     _corners(r, i, X, U, S, FS, sv, kinds, P, TX, TF, TN, stop, w, o16, 0)
     for q in range(4):
         for c in range(4):
             C[q, o, c] = o16[4 * q + c]
     yptr, yidx, yval, acc_at, acc_ang, quat_ang, angle = Y
-    _sparse_matvec(w, yptr, yidx, yval[v if yval.shape[0] > 1 else 0], y)
+    _sparse_matvec(w, yptr, yidx, yval, v if yval.shape[0] > 1 else 0, y)
     for t in range(angle.size):
         cs[t], sn[t] = math.cos(y[angle[t]]), math.sin(y[angle[t]])
-    for j in range(A.shape[0]):
+    for j in range(A.shape[0]):   # element by element: a view costs reference counting
         p, q = acc_ang[j, 0], acc_ang[j, 1]
-        _force(y[acc_at[j, 0]], y[acc_at[j, 1]], y[acc_at[j, 2]], cs[p], sn[p], cs[q], sn[q],
-               g, A[j, o])
+        A[j, o, 0], A[j, o, 1], A[j, o, 2] = _force(
+            y[acc_at[j, 0]], y[acc_at[j, 1]], y[acc_at[j, 2]], cs[p], sn[p], cs[q], sn[q], g)
     for j in range(Q.shape[0]):
         p, q, m = quat_ang[j, 0], quat_ang[j, 1], quat_ang[j, 2]
-        _orientation(cs[p], sn[p], cs[q], sn[q], cs[m], sn[m], Q[j, o], 0)
+        Q[j, o, 0], Q[j, o, 1], Q[j, o, 2], Q[j, o, 3] = _orientation(
+            cs[p], sn[p], cs[q], sn[q], cs[m], sn[m])
 
 
 @njit(cache=True, nogil=True)

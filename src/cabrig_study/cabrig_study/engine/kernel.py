@@ -113,7 +113,7 @@ def closed_loop(z, TT, Srel, kinds, P, S, TX, TF, TN, stop, roads, Ym, kind, gv,
             kernel.reading(i, i if r_p.shape[0] > 1 else 0, i, i * (steps + 1) + k, z, road,
                            S, exact, r_srel, r_y, r_kinds, r_p, r_tx, r_tf, r_tn, r_stop, g,
                            C, A, Q, buffers)
-            kernel._sparse_matvec(z[i], Ym[0], Ym[1], Ym[2], v)
+            kernel._sparse_matvec(z[i], Ym[0], Ym[1], Ym[2], 0, v)
             _command(kind, i, v[:4], v[4:], gv, gp, ia, ib, ic, idd, v0, semi, curves, xi,
                      y, cmd[i])
         if k < steps:
