@@ -52,28 +52,30 @@ class Shared:
     batch, which steps its own state)."""
 
     def __init__(self):
-        self._roads: dict = {}
-        self._cores: dict = {}
+        self._built: dict = {}
         self._lock = threading.Lock()
 
-    def samples(self, case: Case, vehicle: dict) -> tuple:
-        key = (case.scenario, case.seed, case.speed, tuple(sorted(case.road.items())),
-               tuple(sorted(case.vehicle.items())), case.steps)
+    def _once(self, key, build):
+        """build() for key, once: a thread asking for another key does not wait for it."""
         with self._lock:
-            if key not in self._roads:
-                self._roads[key] = road_samples(case.road_scenario(vehicle), case.steps)
-            return self._roads[key]
+            entry = self._built.setdefault(key, [threading.Lock(), None])
+        with entry[0]:
+            if entry[1] is None:
+                entry[1] = build()
+            return entry[1]
+
+    def samples(self, case: Case, vehicle: dict) -> tuple:
+        key = ("road", case.scenario, case.seed, case.speed, tuple(sorted(case.road.items())),
+               tuple(sorted(case.vehicle.items())), case.steps)
+        return self._once(key, lambda: road_samples(case.road_scenario(vehicle), case.steps))
 
     def core(self, case: Case, vehicle: dict, n: int) -> Core:
         """A Core of n variants of the case's vehicle, hardware and speed, at rest."""
-        key = (case.hardware_pair, case.plant_speed, case.vehicle_configuration,
+        key = ("core", case.hardware_pair, case.plant_speed, case.vehicle_configuration,
                tuple(sorted(case.vehicle.items())), n)
-        with self._lock:
-            if key not in self._cores:
-                params = truck_params(vehicle, case.vehicle_configuration)
-                self._cores[key] = Core([params] * n, *case.hardware_pair, case.plant_speed,
-                                        shared=True)
-            core = copy.deepcopy(self._cores[key])
+        core = copy.deepcopy(self._once(key, lambda: Core(
+            [truck_params(vehicle, case.vehicle_configuration)] * n, *case.hardware_pair,
+            case.plant_speed, shared=True)))
         core.reset()   # its state views into its own work buffer again
         return core
 
