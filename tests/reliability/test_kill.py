@@ -95,7 +95,8 @@ def start(run: Run, domain: int) -> subprocess.Popen:
     """Start the case's rig.sh run (its output to a file beside the bag)."""
     c = run.case
     cmd = [str(REPO / "scripts" / "rig.sh"), "--scenario", "less", "--duration", f"{c.duration:g}",
-           "--step-timeout", f"{c.step_timeout:g}", "--timeout", "600", "--quiet", "--bag", str(run.bag)]
+           "--step-timeout", f"{c.step_timeout:g}", "--timeout", "600", "--quiet",
+           "--bag", str(run.bag)]
     for name in c.controllers:
         cmd += ["--controller", name]
     if any(victim in c.controllers for victim, _ in c.kills):  # a controller process to kill
