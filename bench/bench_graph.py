@@ -117,6 +117,11 @@ def one_run(args, bag: Path, domain: int) -> dict:
               for _, _, m in BagReader(bag).messages([names.STATE])}
     steps = round(args.duration / DT)   # states of steps 0 .. steps-1 (the last may follow)
     states = sum(1 for k in range(steps) if k * DT_NS in stamps)
+    plant_diag = {}   # the plant's last /diagnostics values (recorder_waits among them)
+    for _, _, m in BagReader(bag).messages([names.DIAGNOSTICS]):
+        for st in m.status:
+            if st.name.startswith("plant_node"):
+                plant_diag = {v.key: v.value for v in st.values}
     return {"startup_s": first - t0, "stepping_x": args.duration / (last - first),
             "wall_s": outcome.wall_s, "x_overall": args.duration / outcome.wall_s,
             "states_recorded": states, "steps": steps, "lost": steps - states,
@@ -124,6 +129,9 @@ def one_run(args, bag: Path, domain: int) -> dict:
             "cpu_s": {k: round(v, 2) for k, v in sorted(cpu.items())},
             "cpu_pct_of_stepping": {k: round(100 * v / (last - first)) for k, v in
                                     sorted(cpu.items())},
+            "cpu_ms_per_step": {k: round(1e3 * v / steps, 3) for k, v in sorted(cpu.items())},
+            "cpu_ms_per_step_all": round(1e3 * sum(cpu.values()) / steps, 3),
+            "recorder_waits": int(plant_diag.get("recorder_waits", 0)),
             "load": os.getloadavg()[0]}
 
 
@@ -148,6 +156,9 @@ def main(argv=None) -> int:
                   f"{r['states_recorded']}/{r['steps']} states recorded", flush=True)
             print(f"  first log line (s after launch): {r['first_log_s']}")
             print(f"  CPU s per process (whole run): {r['cpu_s']}")
+            print(f"  CPU ms per step (whole run / steps): {r['cpu_ms_per_step']}, in all "
+                  f"{r['cpu_ms_per_step_all']}; the plant waited for the recorder "
+                  f"{r['recorder_waits']} times")
     print(f"load average: {os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)")
     if a.json:
         a.json.write_text(json.dumps(rows, indent=1))
