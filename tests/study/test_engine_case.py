@@ -91,33 +91,41 @@ def test_batched_variants_are_the_protocol_loop():
 
 
 def test_the_loop_readings_are_the_plants_to_the_bit():
-    """The compiled loop computes the readings as it steps (engine.batch); they are
-    Core.readings of the loop's own states (which tests/cab_plant/test_readings.py holds
-    against the plant's outputs()) to the bit, and what run_batch gives comfort_eval."""
+    """The compiled loop computes the readings as it steps (engine.batch, kernel.reading); they
+    are the plant's own sensor outputs (Core.outputs, a kernel of its own) of the loop's
+    states to the bit, and what run_batch gives comfort_eval."""
     import numpy as np
 
+    from cab_plant.core import COLUMNS, IMU_COLUMNS
     from cab_plant.params import IMUS
     from cabrig_common import names as N
-    from cabrig_study.engine.batch import READ_ACC, READ_ORIENTATION, loop_batch, run_batch
+    from cabrig_study.engine.batch import (READ_ACC, READ_ORIENTATION, Shared, loop_batch,
+                                           run_batch)
 
     cases = [Case("badly", "skyhook_semi_c5", seed=s, duration=0.5, gains={"c_sky": 4e3 * s})
              for s in range(1, 4)]
-    core, u, got, X, SS = loop_batch(cases, record=True)
-    road = u.transpose(1, 0, 2).copy()
-    road[:, 0] = 0.0   # at t = 0 no step's road yet (Core.reset)
-    want = core.readings(X, road, SS, np.zeros(X.shape[:2], bool), acc=READ_ACC,
-                         orientation=READ_ORIENTATION)
+    _, u, got, X, SS = loop_batch(cases, record=True)
+    plant = Shared().core(cases[0], cases[0].vehicle_dict(), 1)   # outputs() of one variant
     assert set(READ_ACC) == {"b_pillar", "floor_front_right", "cab_cog", "front_axle"}
     assert set(READ_ORIENTATION) == {"cab_cog", "chassis_cog"}
-    for key in ("stroke", "rel_v", "damper_force", "end_stop_force"):
-        np.testing.assert_array_equal(got[key], want[key], err_msg=key)
-    for kind in ("acc", "orientation"):
-        for name in want[kind]:
-            np.testing.assert_array_equal(got[kind][name], want[kind][name], err_msg=name)
+    for i in range(len(cases)):
+        road = u[:, i].copy()
+        road[0] = 0.0   # at t = 0 no step's road yet (Core.reset)
+        want = plant.outputs((X[i], road, SS[i], np.zeros(X.shape[1], bool)), parallel=False)
+        for key in ("stroke", "rel_v", "damper_force", "end_stop_force"):
+            np.testing.assert_array_equal(got[key][i], want[:, COLUMNS[key]], err_msg=key)
+        for name in READ_ACC:
+            o = IMU_COLUMNS[name]
+            np.testing.assert_array_equal(got["acc"][name][i], want[:, o:o + 3], err_msg=name)
+        for name in READ_ORIENTATION:
+            o = IMU_COLUMNS[name]
+            np.testing.assert_array_equal(got["orientation"][name][i], want[:, o + 6:o + 10],
+                                          err_msg=name)
+    assert np.abs(got["damper_force"]).max() > 100   # the loop did drive the dampers
     (run, *_) = run_batch(cases)
     np.testing.assert_array_equal(run[IMUS["cab_cog"][0]]["orientation"],
-                                  want["orientation"]["cab_cog"][0])
-    np.testing.assert_array_equal(run[N.DAMPER_APPLIED]["effort"], want["damper_force"][0])
+                                  got["orientation"]["cab_cog"][0])
+    np.testing.assert_array_equal(run[N.DAMPER_APPLIED]["effort"], got["damper_force"][0])
 
 
 def test_a_switch_logged_off_its_step_is_placed_on_it(tmp_path):
