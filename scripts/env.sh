@@ -16,6 +16,21 @@ export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export PYTHONUNBUFFERED=1
 export MPLBACKEND="${MPLBACKEND:-Agg}"
 
+# numba's cache (cache=True) is checked against each function's own file only: a kernel that
+# inlines or calls one of another module (the engine's closed loop calls cab_plant.kernel) would
+# keep a stale compilation after that module changed. The cache directory is therefore keyed on
+# the sources of every module with compiled kernels; a new key starts an empty cache (~30 s of
+# compilation once) and the old ones are removed.
+cabrig_numba_cache() {
+  local base="$CABRIG_VENV/numba-cache" key
+  key="$(grep -rl --include='*.py' 'njit' "$CABRIG_ROOT/src" | LC_ALL=C sort | xargs cat | cksum | cut -d' ' -f1)"
+  export NUMBA_CACHE_DIR="$base/$key"
+  if [ ! -d "$NUMBA_CACHE_DIR" ]; then
+    rm -rf "$base" && mkdir -p "$NUMBA_CACHE_DIR"
+  fi
+}
+cabrig_numba_cache
+
 cabrig_setup() {
   local stamp="$CABRIG_VENV/.cabrig-installed"
   local want

@@ -99,8 +99,7 @@ def test_the_loop_readings_are_the_plants_to_the_bit():
     from cab_plant.core import COLUMNS, IMU_COLUMNS
     from cab_plant.params import IMUS
     from cabrig_common import names as N
-    from cabrig_study.engine.batch import (READ_ACC, READ_ORIENTATION, Shared, loop_batch,
-                                           run_batch)
+    from cabrig_study.engine.batch import READ_ACC, READ_ORIENTATION, Shared, loop_batch, run_batch
 
     cases = [Case("badly", "skyhook_semi_c5", seed=s, duration=0.5, gains={"c_sky": 4e3 * s})
              for s in range(1, 4)]
