@@ -40,12 +40,14 @@ class Rig:
         self.select_pub = n.create_publisher(String, names.CONTROLLER_SELECT, qos.EVENTS)
         self.cmd_pubs = {c: n.create_publisher(JointState, names.controller_command_topic(c),
                                                qos.STREAM) for c in fake}
+        self.real_subs = []  # the test's own subscriptions to real controllers' commands
         self.t.collect(JointState, names.DAMPER_COMMAND, qos.STREAM)
         self.t.collect(String, names.CONTROLLER_ACTIVE, qos.LATCHED)
         self.t.collect(DiagnosticArray, names.DIAGNOSTICS, qos.EVENTS)
         for c in controllers:
             if c not in fake:
-                self.t.collect(JointState, names.controller_command_topic(c), qos.STREAM)
+                self.real_subs.append(self.t.collect(
+                    JointState, names.controller_command_topic(c), qos.STREAM))
 
     def wait_ready(self, mux_proc, nodes, active):
         def ready():
@@ -228,20 +230,32 @@ def test_killing_the_real_active_controller_falls_back(nodes):
                         command_timeout=2.0)  # a loaded machine must not fall back early
         rig.wait_ready(mux, nodes, sky)
         assert wait_for(lambda: rig.state_pub.get_subscription_count() >= 3, 30)
+        # the test hears the controllers itself: matched before the first state
+        assert wait_for(lambda: all(s.get_publisher_count() > 0 for s in rig.real_subs), 30)
         sky_topic = names.controller_command_topic(sky)
+
+        def sent():
+            return {msgs.to_ns(m.header.stamp): list(m.effort)
+                    for m in rig.t.messages(sky_topic)}
+
         for k in range(5):
             got = rig.step(k, timeout=30 if k == 0 else 10)  # the first answer: a cold process
-            sent = {msgs.to_ns(m.header.stamp): list(m.effort)
-                    for m in rig.t.messages(sky_topic)}
-            assert got == sent[k * DT_NS]  # the skyhook's own command, same stamp
+            # the test's copy is a delivery of its own, which may come after the mux's output
+            assert wait_for(lambda ns=k * DT_NS: ns in sent(), 10), f"the test never heard step {k}"
+            assert got == sent()[k * DT_NS]  # the skyhook's own command, same stamp
         assert any(abs(x) > 1.0 for x in got)
         nodes.stop(active, sig=signal.SIGKILL)
         for k in range(5, 30):
             assert all(math.isfinite(x) for x in rig.step(k, timeout=10))
         assert rig.active() == "passive"
-        passive_cmds = {msgs.to_ns(m.header.stamp): list(m.effort)
-                        for m in rig.t.messages(names.controller_command_topic("passive"))}
-        assert rig.forwarded()[29 * DT_NS] == pytest.approx(passive_cmds[29 * DT_NS])
+        passive_topic = names.controller_command_topic("passive")
+
+        def passive_cmds():
+            return {msgs.to_ns(m.header.stamp): list(m.effort)
+                    for m in rig.t.messages(passive_topic)}
+
+        assert wait_for(lambda: 29 * DT_NS in passive_cmds(), 10)
+        assert rig.forwarded()[29 * DT_NS] == pytest.approx(passive_cmds()[29 * DT_NS])
         assert wait_for(lambda: any(f"controller {sky} did not answer" in m and "passive" in m
                                     for m, _ in rig.diag_texts()), 5), rig.diag_texts()
         assert passive.poll() is None
