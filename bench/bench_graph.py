@@ -1,7 +1,8 @@
 """Benchmark: the whole node graph as scripts/rig.sh starts it, everything recorded.
 
-Runs `cabrig_study.launch.run_graph` (recorder, mux hosting the controller, road rig, plant;
-lockstep; `--standalone-controllers`: the controller its own process). Prints, per repeat:
+Runs `cabrig_study.launch.run_graph` (mux hosting the controller, road rig, the plant with the
+recorder composed into its process; lockstep; `--standalone-controllers`: the controller its own
+process, `--standalone-recorder`: the recorder its own process). Prints, per repeat:
 start-up (launch -> the plant's "running", i.e. state 0 published), stepping speed (sim s per
 wall s from state 0 to the plant's "duration reached", both from the wall stamps of the plant's
 log), the whole run's wall time, whether the bag holds every step (nothing lost), the start-up
@@ -87,7 +88,8 @@ def log_times(log_dir: Path) -> dict[str, list[tuple[float, str]]]:
 def one_run(args, bag: Path, domain: int) -> dict:
     argv = ["--scenario", args.scenario, "--controller", args.controller,
             "--duration", f"{args.duration:g}", "--seed", "1", "--quiet", "--bag", str(bag)]
-    spec = parse(argv + (["--standalone-controllers"] if args.standalone_controllers else []))
+    spec = parse(argv + (["--standalone-controllers"] if args.standalone_controllers else [])
+                 + (["--standalone-recorder"] if args.standalone_recorder else []))
     progress = Progress(domain)
     bar = tqdm(total=args.duration, unit="sim s", leave=False)
     done = threading.Event()
@@ -143,6 +145,8 @@ def main(argv=None) -> int:
     p.add_argument("--repeat", type=int, default=1)
     p.add_argument("--standalone-controllers", action="store_true",
                    help="the controller its own process (rig.sh --standalone-controllers)")
+    p.add_argument("--standalone-recorder", action="store_true",
+                   help="the recorder its own process (rig.sh --standalone-recorder)")
     p.add_argument("--json", type=Path, help="also write the figures here")
     a = p.parse_args(argv)
     domain = int(os.environ.get("ROS_DOMAIN_ID", "91"))

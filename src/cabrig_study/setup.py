@@ -23,6 +23,7 @@ setup(
             "cabrig_study = cabrig_study.cli:main",
             "cabrig_sweep = cabrig_study.sweep:main",
             "cabrig_tune = cabrig_study.tune:main",
+            "plant_with_recorder = cabrig_study.compose:main",
         ],
     },
 )

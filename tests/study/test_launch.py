@@ -14,7 +14,7 @@ from conftest import REPO, wait_for
 
 from cabrig_common import procs
 from cabrig_study.launch import processes
-from cabrig_study.launch.nodes import NodeCommand, commands
+from cabrig_study.launch.nodes import NodeCommand, bag_keeper, commands
 from cabrig_study.launch.options import HelpRequested, RigArgError, parse, split
 
 
@@ -85,8 +85,9 @@ def test_every_problem_at_once(tmp_path):
 
 def test_node_command_lines(tmp_path):
     s = _spec(tmp_path, "--switch", "5:passive", "--seed", "3", "--speed", "15",
-              "--standalone-controllers")
+              "--standalone-controllers", "--standalone-recorder")
     cmds = commands(s)
+    assert bag_keeper(cmds) == "recorder"
     assert [c.label for c in cmds] == ["recorder", "damper_mux", "skyhook_semi_c5", "passive",
                                        "road_rig", "controller_select", "plant"]
     by = {c.label: " ".join(c.argv(False)) for c in cmds}
@@ -108,23 +109,28 @@ def test_node_command_lines(tmp_path):
     assert cmds[-1].argv(True)[:4] == ["ros2", "run", "cab_plant", "plant_node"]
 
 
-def test_controllers_hosted_in_the_mux_by_default(tmp_path):
-    cmds = commands(_spec(tmp_path, "--switch", "5:passive"))
-    assert [c.label for c in cmds] == ["recorder", "damper_mux", "road_rig", "controller_select",
-                                       "plant"]
+def test_controllers_in_the_mux_and_the_recorder_with_the_plant_by_default(tmp_path):
+    s = _spec(tmp_path, "--switch", "5:passive")
+    cmds = commands(s)
+    assert [c.label for c in cmds] == ["damper_mux", "road_rig", "controller_select", "plant"]
+    assert bag_keeper(cmds) == "plant"
     by = {c.label: " ".join(c.argv(False)) for c in cmds}
     assert ("-p controllers:=['skyhook_semi_c5', 'passive'] -p initial:=skyhook_semi_c5 "
             "-p fallback:=passive -p hosted:=['skyhook_semi_c5', 'passive']") in by["damper_mux"]
+    assert by["plant"].startswith("plant_with_recorder --ros-args -p mode:=lockstep")
+    assert cmds[-1].argv(True)[:4] == ["ros2", "run", "cabrig_study", "plant_with_recorder"]
     assert "-p state_subscribers:=2 " in by["plant"]  # the mux and the recorder
+    assert "-p wait_for_recorder:=true " in by["plant"]  # the same back-pressure
+    assert f"-p bag:={s.bag} " in by["plant"]
     # the recorder still waits for (and records) each controller's command topic
-    assert "'/cab/controllers/passive/command'" in by["recorder"]
+    assert "'/cab/controllers/passive/command'" in by["plant"]
 
 
 def test_realtime_command_lines(tmp_path):
     by = {c.label: " ".join(c.argv(False)) for c in commands(_spec(tmp_path, "--realtime"))}
     assert all("-p mode:=realtime -p use_sim_time:=false" in a for a in by.values())
     assert "step_timeout" not in by["plant"] and "command_timeout" not in by["damper_mux"]
-    assert by["plant"].endswith("-p wait_for_recorder:=false")
+    assert "-p wait_for_recorder:=false " in by["plant"]  # the composed recorder still records
 
 
 @dataclass(frozen=True)
@@ -182,8 +188,8 @@ def test_interrupt_stops_every_node_and_closes_the_bag(ros_domain, tmp_path):
         names = sorted(_comm(p) for p in nodes)   # /proc/<pid>/comm: 15 characters at most
         zygote = [n for n in names if n.startswith("python")]
         assert len(zygote) == 1 and [n for n in names if n not in zygote] == [
-            "bag_recorder_no", "damper_mux", "plant_node", "road_rig_node"], names  # passive:
-        # hosted by the mux
+            "damper_mux", "plant_with_reco", "road_rig_node"], names  # passive: hosted by the
+        # mux, the recorder composed with the plant
         rig.send_signal(signal.SIGINT)
         out, _ = rig.communicate(timeout=90)
     finally:

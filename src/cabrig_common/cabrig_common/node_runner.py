@@ -9,7 +9,9 @@ message rate of the default one); `CABRIG_EXECUTOR=single` switches back to the
 SingleThreadedExecutor. Before `rclpy.init` it applies cabrig's DDS network default (the
 loopback profile unless the user chose otherwise, `cabrig_common.dds`; a bad choice is an
 `error: ...`, exit 2). Nodes a node hosts in its process (`CabrigNode.companions`, e.g.
-damper_mux's hosted controllers) are spun, closed and destroyed with it. Never call the
+damper_mux's hosted controllers) are spun, closed and destroyed with it; once the node has
+finished, a companion with a `draining()` method (the bag recorder composed with the plant) is
+spun alone until it returns False, so that it stores what is still in flight. Never call the
 EventsExecutor's spin() without a timeout (rclpy 7.1.6 hangs there); spin in slices as `run`
 does.
 """
@@ -56,6 +58,16 @@ def make_executor():
     return EventsExecutor()
 
 
+def _drain(executor, node: CabrigNode) -> None:
+    """Spin the companions that still store what is in flight, without the finished node."""
+    waiting = [c for c in node.companions if hasattr(c, "draining")]
+    if not waiting:
+        return
+    executor.remove_node(node)
+    while rclpy.ok() and any([c.draining() for c in waiting]):
+        executor.spin_once(timeout_sec=0.02)
+
+
 def run(node_factory, help_text: str, argv=None) -> int:
     """Run the node built by `node_factory()` until it finishes or is signalled."""
     argv = list(sys.argv if argv is None else argv)
@@ -87,6 +99,7 @@ def run(node_factory, help_text: str, argv=None) -> int:
             executor.spin_until_future_complete(node.exit_future, timeout_sec=0.1)
         if node.exit_future.done():
             code = node.exit_future.result()
+        _drain(executor, node)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         code = 2

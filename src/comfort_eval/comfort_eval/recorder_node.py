@@ -102,8 +102,13 @@ def message_class(msgtype: str):
 
 
 class BagRecorderNode(CabrigNode):
-    def __init__(self):
+    """`host`: the node whose process this recorder is composed into (its companion, e.g.
+    cabrig_study's plant_with_recorder): a stop signal ends the host, whose runner then lets
+    this node store what is still in flight (`draining`) before it closes the bag."""
+
+    def __init__(self, host: CabrigNode | None = None):
         super().__init__("bag_recorder")
+        self._host = host
         self.params = ParamSet(
             self,
             [
@@ -182,7 +187,8 @@ class BagRecorderNode(CabrigNode):
         self._closed = False
         self._warned: set[str] = set()
         self._last_message = time.monotonic()
-        self._stop_requested = None
+        self._stop_requested = None  # monotonic time of the stop (signal or the host's end)
+        self._stop_now = False  # a second signal: close without draining
         # SIGINT/SIGTERM drain what is still queued before the bag is closed (rclpy's own
         # handler would shut the context down at once and drop the backlog).
         for sig in (signal.SIGINT, signal.SIGTERM):
@@ -275,17 +281,26 @@ class BagRecorderNode(CabrigNode):
 
     def _on_signal(self, signum, frame) -> None:
         if self._stop_requested is not None:  # a second signal: stop now
+            self._stop_now = True
             self.finish(0)
             return
         self._stop_requested = time.monotonic()
         self.get_logger().info("stopping: storing what is still queued, then closing the bag")
+        if self._host is not None:
+            self._host.finish(0)  # its runner drains this node, then closes it
+
+    def draining(self) -> bool:
+        """After a stop (asked from then on): True while messages still arrive, until
+        DRAIN_IDLE without one or DRAIN_MAX after the stop; False after a second signal."""
+        now = time.monotonic()
+        if self._stop_requested is None:
+            self._stop_requested = now
+        return not self._stop_now and (now - self._last_message < DRAIN_IDLE
+                                       and now - self._stop_requested < DRAIN_MAX)
 
     def _maybe_stop(self) -> None:
-        """After a stop signal: finish once nothing arrived for DRAIN_IDLE (or DRAIN_MAX)."""
-        if self._stop_requested is None:
-            return
-        now = time.monotonic()
-        if now - self._last_message >= DRAIN_IDLE or now - self._stop_requested >= DRAIN_MAX:
+        """Standalone, after a stop signal: finish once the queues are drained."""
+        if self._host is None and self._stop_requested is not None and not self.draining():
             self.finish(0)
 
     def _graph_step(self) -> None:

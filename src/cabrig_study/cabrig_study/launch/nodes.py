@@ -35,8 +35,11 @@ def _ros_list(items) -> str:
 
 
 def commands(spec: RunSpec) -> list[NodeCommand]:
-    """Start order: the recorder and the mux before the plant steps; the plant last (it waits
-    for the recorder's progress and a damper command publisher, then for the road samples)."""
+    """Start order: the recorder (standalone) and the mux before the plant steps; the plant
+    last (it waits for the recorder's progress and a damper command publisher, then for the
+    road samples). By default the recorder is composed into the plant's process
+    (cabrig_study.compose): the plant's command line then carries the recorder's parameters
+    (their names differ from the plant's)."""
     mode = "realtime" if spec.realtime else "lockstep"
     common = (*_p("mode", mode), *_p("use_sim_time", str(not spec.realtime).lower()))
     if spec.params_file:
@@ -65,8 +68,10 @@ def commands(spec: RunSpec) -> list[NodeCommand]:
     if spec.schedule:  # controller_select's publisher too: its first request precedes step 0
         waits += (names.CONTROLLER_SELECT,)
     recorder = (*_p("bag", spec.bag), *_p("wait_for_topics", _ros_list(waits)))
-    out = [NodeCommand("recorder", "comfort_eval", "bag_recorder_node", (*common, *recorder)),
-           NodeCommand("damper_mux", "cab_controller", "damper_mux", (*common, *mux))]
+    out = [NodeCommand("damper_mux", "cab_controller", "damper_mux", (*common, *mux))]
+    if spec.standalone_recorder:
+        out.insert(0, NodeCommand("recorder", "comfort_eval", "bag_recorder_node",
+                                  (*common, *recorder)))
     for name, exe in zip(spec.controllers, spec.executables, strict=True):
         if name not in standalone:
             continue
@@ -78,5 +83,14 @@ def commands(spec: RunSpec) -> list[NodeCommand]:
         out.append(NodeCommand("controller_select", "cab_controller", "controller_select",
                                (*common, *_p("schedule", _ros_list(schedule)),
                                 *_p("subscribers", 2))))   # mux + recorder
-    out.append(NodeCommand("plant", "cab_plant", "plant_node", (*common, *plant)))
+    if spec.standalone_recorder:
+        out.append(NodeCommand("plant", "cab_plant", "plant_node", (*common, *plant)))
+    else:
+        out.append(NodeCommand("plant", "cabrig_study", "plant_with_recorder",
+                               (*common, *plant, *recorder)))
     return out
+
+
+def bag_keeper(cmds: list[NodeCommand]) -> str:
+    """The label of the process that holds the bag: stopped last, so that it closes it."""
+    return "recorder" if any(c.label == "recorder" for c in cmds) else "plant"

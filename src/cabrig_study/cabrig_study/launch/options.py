@@ -22,10 +22,12 @@ USAGE = """\
 usage: scripts/rig.sh --scenario S --controller NAME [--controller NAME ...] --bag DIR [options]
 
 Starts the cabrig node graph for one run, each node as its own process (`ros2 run <pkg> <exe>`
-where a ros2 CLI with the cabrig packages exists, the console scripts otherwise): the bag
-recorder, the damper mux (hosting the controller node of each --controller in its process, hot
-standby behind it: one topic hop fewer per step), the road rig, controller_select (with
---switch) and last the plant. Records every topic to the bag DIR, follows the run's progress
+where a ros2 CLI with the cabrig packages exists, the console scripts otherwise): the damper
+mux (hosting the controller node of each --controller in its process, hot standby behind it:
+one topic hop fewer per step), the road rig, controller_select (with --switch) and last the
+plant with the bag recorder composed into its process (cabrig_study's plant_with_recorder: the
+plant's messages reach the recorder without a process hop). Records every topic to the bag
+DIR, follows the run's progress
 on /diagnostics, stops every process it started (also on Ctrl-C / SIGTERM) and exits 0 when
 the run completed (the plant finished --duration and the recorder closed the bag). Hot
 standby with --standalone-controllers: a controller (not the fallback) that dies while the
@@ -60,6 +62,9 @@ options:
   --standalone-controllers  each controller node its own process (as an external controller
                         runs; a killed one is a hot-standby event) instead of hosted in the
                         mux's process; the same numbers
+  --standalone-recorder  bag_recorder_node its own process, started first and stopped last
+                        (a dead plant then leaves a closed bag), instead of composed with the
+                        plant; the same bag
   --step-timeout S      lockstep: wall s the plant waits for a step's command before the
                         dampers go fail-safe (plant step_timeout; the mux's command_timeout is
                         half of it); default 5, longer than the nodes' own 1 s so that a loaded
@@ -78,7 +83,7 @@ VALUED = ("--scenario", "--controller", "--select", "--fallback", "--switch", "-
           "--seed", "--speed", "--hardware", "--hardware-front", "--hardware-rear", "--bag",
           "--params-file", "--configuration", "--timeout", "--step-timeout")
 REPEATED = ("--controller", "--switch")
-FLAGS = ("--realtime", "--quiet", "--standalone-controllers")
+FLAGS = ("--realtime", "--quiet", "--standalone-controllers", "--standalone-recorder")
 
 
 class RigArgError(ValueError):
@@ -111,6 +116,7 @@ class RunSpec:
     timeout: float = 0.0                         # s wall for the whole run
     quiet: bool = False
     standalone: bool = False                     # controllers as processes, not hosted
+    standalone_recorder: bool = False            # the recorder a process, not with the plant
 
     @property
     def executables(self) -> tuple[str, ...]:
@@ -267,7 +273,8 @@ def check(o: dict, scenarios: dict) -> RunSpec:
         realtime="--realtime" in o,
         step_timeout=float(o.get("--step-timeout", DEFAULT_STEP_TIMEOUT)),
         timeout=float(o["--timeout"]) if "--timeout" in o else 120.0 + 20.0 * duration,
-        quiet="--quiet" in o, standalone="--standalone-controllers" in o)
+        quiet="--quiet" in o, standalone="--standalone-controllers" in o,
+        standalone_recorder="--standalone-recorder" in o)
 
 
 def scenario_durations() -> dict:

@@ -2,7 +2,7 @@
 
 `run_graph(spec)` is what `scripts/rig.sh` does (see options.USAGE): it starts every node of
 nodes.commands(spec) as its own process, watches them until the plant ends, stops the others
-(the recorder last, so it closes the bag) and returns the exit status: 0 run completed, 1 run
+(the one holding the bag last, so it closes it) and returns the exit status: 0 run completed, 1 run
 failed, 130 interrupted. A controller (not the fallback) that dies while the fallback's process
 runs is an event (hot standby), any other dead node fails the run.
 """
@@ -14,12 +14,12 @@ import time
 from dataclasses import dataclass, field
 
 from . import processes
-from .nodes import commands
+from .nodes import bag_keeper, commands
 from .options import RunSpec
 
 POLL_S = 0.1          # s wall between looks at the processes
 PROGRESS_S = 1.0      # s wall between progress lines
-STOP_S = 10.0         # s wall the nodes (not the recorder) get to stop after SIGINT
+STOP_S = 10.0         # s wall the nodes (not the bag's keeper) get to stop after SIGINT
 STOP_RECORDER_S = 30.0
 
 
@@ -140,9 +140,9 @@ def run_graph(spec: RunSpec, env: dict | None = None, out=sys.stdout, err=sys.st
     finally:
         if interrupt.is_set():
             print("\nrig.sh: interrupted; stopping the nodes", file=err, flush=True)
-        recorder = procs[:1]
-        processes.stop(procs[1:], STOP_S, err)
-        processes.stop(recorder, STOP_RECORDER_S, err)
+        keeper = [p for p in procs if p.label == bag_keeper(cmds)]
+        processes.stop([p for p in procs if p not in keeper], STOP_S, err)
+        processes.stop(keeper, STOP_RECORDER_S, err)
         if own_progress:
             progress.close()
         if spec.bag.is_dir():
@@ -155,8 +155,8 @@ def run_graph(spec: RunSpec, env: dict | None = None, out=sys.stdout, err=sys.st
     if interrupt.is_set():
         outcome.code = 130
         return outcome
-    if not outcome.failed and recorder and recorder[0].returncode != 0:
-        outcome.failed = f"the recorder exited with status {recorder[0].returncode}"
+    if not outcome.failed and keeper and keeper[0].returncode != 0:
+        outcome.failed = f"the {keeper[0].label} exited with status {keeper[0].returncode}"
     if not outcome.failed and not (spec.bag / "metadata.yaml").is_file():
         outcome.failed = f"the recorder did not close the bag ({spec.bag}/metadata.yaml missing)"
     if outcome.failed:
