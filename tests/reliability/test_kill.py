@@ -8,11 +8,13 @@ summary lines, DIR/logs/, DIR/logs/events.log) and the bag:
   (exit 0), the summary and events.log list both with their times; the mux forwards the
   fallback's command for the very step the active one left unanswered: a command for every
   state, no plant timeout, no fail-safe step;
-- the fallback, the plant, the road rig, the mux, the recorder: the run fails (exit 1) and the
-  summary names the dead node;
+- the fallback, the plant (with the recorder composed into its process, rig.sh's default), the
+  road rig, the mux, the recorder (a process of its own, --standalone-recorder): the run fails
+  (exit 1) and the summary names the dead node;
 - every case: the bag holds a gap-free prefix of the run up to the kill, readable as rig.sh
-  left it or after `comfort_eval repair` (which reports the acknowledged steps it could not
-  recover); no process of the run outlives rig.sh; none of the Fast DDS shared-memory files
+  left it or, when the process holding the bag died, after `comfort_eval repair` (which reports
+  the acknowledged steps it could not recover); no process of the run outlives rig.sh; none of
+  the Fast DDS shared-memory files
   the run's processes held is left once stale ones are cleaned (`fastdds shm clean`), but
   ports that a live process of another test listens on too.
 """
@@ -33,8 +35,9 @@ from comfort_eval.bag import BagError, BagReader, read_progress, repair
 
 pytestmark = pytest.mark.graph
 # rig.sh's name of each node in its summary and DIR/logs/<name>.log (controllers: the preset)
-LABEL = {"plant_node": "plant", "road_rig_node": "road_rig", "bag_recorder_node": "recorder",
-         "damper_mux": "damper_mux"}
+LABEL = {"plant_with_recorder": "plant", "road_rig_node": "road_rig",
+         "bag_recorder_node": "recorder", "damper_mux": "damper_mux"}
+BAG_HOLDERS = ("plant_with_recorder", "bag_recorder_node")  # killed: the bag is left unclosed
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,7 @@ class Case:
     step_timeout: float = 2.0  # rig.sh --step-timeout (the mux's command_timeout is half of it);
     # a surviving run gets the margin six loaded graphs on two cores need between the mux's
     # fallback and the plant's timeout (CI once saw the plant time out at 2 s)
+    standalone_recorder: bool = False  # rig.sh --standalone-recorder
 
 
 CASES = {
@@ -54,8 +58,8 @@ CASES = {
                         (("skyhook_active_c20", 0.5), ("lqr_q10", 1.0)), duration=8.0,
                         step_timeout=6.0),
     "fallback": Case(("skyhook_active_c20", "passive"), (("passive", 0.5),)),
-    **{exe: Case(("passive",), ((exe, 0.5),))
-       for exe in ("plant_node", "road_rig_node", "damper_mux", "bag_recorder_node")},
+    **{exe: Case(("passive",), ((exe, 0.5),), standalone_recorder=exe == "bag_recorder_node")
+       for exe in ("plant_with_recorder", "road_rig_node", "damper_mux", "bag_recorder_node")},
 }
 FAILING = [c for c in CASES if c != "controllers"]
 
@@ -101,6 +105,8 @@ def start(run: Run, domain: int) -> subprocess.Popen:
         cmd += ["--controller", name]
     if any(victim in c.controllers for victim, _ in c.kills):  # a controller process to kill
         cmd.append("--standalone-controllers")
+    if c.standalone_recorder:
+        cmd.append("--standalone-recorder")
     run.log = run.bag.parent / f"{run.bag.name}.rig.out"
     with open(run.log, "w") as out:
         return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
@@ -210,9 +216,10 @@ def test_a_killed_node_fails_the_run_and_the_bag_survives(runs, case):
     failed = [line for line in run.out.splitlines() if "run FAILED" in line]
     assert failed and LABEL.get(victim, victim) in failed[0], run.out[-3000:]
     acknowledged = run.acknowledged[0]
-    if victim != "bag_recorder_node":  # rig.sh stopped the recorder: the bag is closed
+    if victim not in BAG_HOLDERS:  # rig.sh stopped the bag's holder last: the bag is closed
         check_prefix(states(run.bag), acknowledged)
         return
+    assert f"comfort_eval repair {run.bag}" in run.out  # rig.sh says how to recover it
     with pytest.raises(BagError, match="repair"):
         BagReader(run.bag)
     report = repair(run.bag)

@@ -162,6 +162,9 @@ def run_graph(spec: RunSpec, env: dict | None = None, out=sys.stdout, err=sys.st
     if outcome.failed:
         outcome.code = 1
         print(f"rig.sh: run FAILED: {outcome.failed}; node logs in {log_dir}/", file=err)
+        if spec.bag.is_dir() and not (spec.bag / "metadata.yaml").is_file():
+            print(f"rig.sh: the bag was not closed (its {bag_keeper(cmds)} process died): "
+                  f"`comfort_eval repair {spec.bag}` recovers what it stored", file=err)
         for p in procs:
             print(f"---- {p.label}.log (last lines)", file=err)
             for line in p.tail():
