@@ -86,6 +86,8 @@ def parse_args(argv=None):
     ap.add_argument("--json", type=Path, help="write the figures here (default: "
                     "bags/soak/<mode>_<UTC time>.json)")
     ap.add_argument("--rss-every", type=float, default=5.0, help="s between RSS samples")
+    ap.add_argument("--standalone-recorder", action="store_true",
+                    help="the recorder its own process (rig.sh --standalone-recorder)")
     ap.add_argument("--domain", type=int, default=150 + os.getpid() % 50,
                     help="ROS_DOMAIN_ID (default 150 + pid %% 50)")
     a = ap.parse_args(argv)
@@ -310,7 +312,8 @@ def rig_command(a, bag: Path) -> list[str]:
            "--timeout", f"{min(300 + 30 * a.duration, HORIZON_S):g}"]
     for c in a.controller:
         cmd += ["--controller", c]
-    return cmd + (["--realtime"] if a.mode == "realtime" else [])
+    return (cmd + (["--realtime"] if a.mode == "realtime" else [])
+            + (["--standalone-recorder"] if a.standalone_recorder else []))
 
 
 def run(a) -> dict:

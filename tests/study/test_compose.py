@@ -1,0 +1,68 @@
+"""plant_with_recorder (cabrig_study.compose): the plant and the bag recorder in one process.
+
+What it records, against the recorder as a process of its own, is test_hosted_controllers';
+its SIGKILL is test_kill's; here: --help, refused configurations, a stop signal."""
+
+import signal
+import time
+
+import pytest
+from conftest import wait_for
+from rosutil import TestNode
+from sensor_msgs.msg import JointState
+
+from cabrig_common import msgs, names, qos
+from cabrig_common.names import DT_NS
+from comfort_eval.bag import BagReader
+
+pytestmark = pytest.mark.graph
+
+
+def test_help_names_both_nodes(nodes):
+    p = nodes.start("plant_with_recorder", "--help")
+    assert p.wait(30) == 0
+    out = nodes.output(p)
+    assert "plant_node: the truck" in out and "bag_recorder_node: record" in out
+
+
+def test_a_refused_plant_parameter_leaves_no_bag(nodes, tmp_path):
+    bag = tmp_path / "bag"
+    p = nodes.start("plant_with_recorder", params={"hardware_front": "rocket", "bag": str(bag)})
+    assert p.wait(60) == 2, nodes.output(p)
+    assert "error: invalid parameter" in nodes.output(p) and not bag.exists()
+
+
+def test_a_refused_bag_directory_is_an_error(nodes, tmp_path):
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (bag / "other.txt").write_text("not a bag")
+    p = nodes.start("plant_with_recorder", params={"bag": str(bag)})
+    assert p.wait(60) == 2, nodes.output(p)
+    assert f"error: bag {str(bag)!r}" in nodes.output(p)
+    assert [f.name for f in bag.iterdir()] == ["other.txt"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_signal_stores_what_is_in_flight_and_closes_the_bag(nodes, tmp_path, sig):
+    """A burst of damper commands, then at once the signal: exit 0, the bag closed and holding
+    every command of the burst (the recorder drains after the plant has stopped)."""
+    bag = tmp_path / "bag"
+    p = nodes.start("plant_with_recorder", params={
+        "use_sim_time": True, "wait_for_recorder": True, "bag": str(bag)})
+    t = TestNode("compose_test")
+    try:
+        pub = t.node.create_publisher(JointState, names.DAMPER_COMMAND, qos.STREAM)
+        assert wait_for(lambda: pub.get_subscription_count() >= 2  # the plant, the recorder
+                        and "model kernels ready" in nodes.output(p), 90), nodes.output(p)
+        time.sleep(qos.MATCH_SETTLE_S)
+        burst = 150
+        for k in range(burst):
+            pub.publish(msgs.joint_state(names.CORNERS, k * DT_NS,
+                                         effort=[float(k)] * 4))
+        p.send_signal(sig)
+        assert p.wait(30) == 0, nodes.output(p)
+    finally:
+        t.close()
+    assert (bag / "metadata.yaml").is_file(), nodes.output(p)
+    got = [m.effort[0] for _, _, m in BagReader(bag).messages([names.DAMPER_COMMAND])]
+    assert got == [float(k) for k in range(burst)], nodes.output(p)
