@@ -87,7 +87,8 @@ def parse_args(argv=None):
                     "bags/soak/<mode>_<UTC time>.json)")
     ap.add_argument("--rss-every", type=float, default=5.0, help="s between RSS samples")
     ap.add_argument("--standalone-recorder", action="store_true",
-                    help="the recorder its own process (rig.sh --standalone-recorder)")
+                    help="lockstep: the recorder its own process (rig.sh "
+                    "--standalone-recorder; realtime runs always have it)")
     ap.add_argument("--domain", type=int, default=150 + os.getpid() % 50,
                     help="ROS_DOMAIN_ID (default 150 + pid %% 50)")
     a = ap.parse_args(argv)

@@ -127,10 +127,13 @@ def test_controllers_in_the_mux_and_the_recorder_with_the_plant_by_default(tmp_p
 
 
 def test_realtime_command_lines(tmp_path):
-    by = {c.label: " ".join(c.argv(False)) for c in commands(_spec(tmp_path, "--realtime"))}
+    cmds = commands(_spec(tmp_path, "--realtime"))
+    by = {c.label: " ".join(c.argv(False)) for c in cmds}
     assert all("-p mode:=realtime -p use_sim_time:=false" in a for a in by.values())
     assert "step_timeout" not in by["plant"] and "command_timeout" not in by["damper_mux"]
-    assert "-p wait_for_recorder:=false " in by["plant"]  # the composed recorder still records
+    assert by["plant"].endswith("-p wait_for_recorder:=false")
+    # realtime: the recorder its own process (in the plant's it holds up the 400 Hz timer)
+    assert bag_keeper(cmds) == "recorder" and by["plant"].startswith("plant_node ")
 
 
 @dataclass(frozen=True)

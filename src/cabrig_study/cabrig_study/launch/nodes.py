@@ -37,9 +37,10 @@ def _ros_list(items) -> str:
 def commands(spec: RunSpec) -> list[NodeCommand]:
     """Start order: the recorder (standalone) and the mux before the plant steps; the plant
     last (it waits for the recorder's progress and a damper command publisher, then for the
-    road samples). By default the recorder is composed into the plant's process
-    (cabrig_study.compose): the plant's command line then carries the recorder's parameters
-    (their names differ from the plant's)."""
+    road samples). In lockstep the recorder is composed into the plant's process
+    (cabrig_study.compose; not with --standalone-recorder): the plant's command line then
+    carries the recorder's parameters (their names differ from the plant's). In realtime it
+    keeps a process of its own: in the plant's it holds up the 400 Hz timer (docs/study.md)."""
     mode = "realtime" if spec.realtime else "lockstep"
     common = (*_p("mode", mode), *_p("use_sim_time", str(not spec.realtime).lower()))
     if spec.params_file:
@@ -69,7 +70,8 @@ def commands(spec: RunSpec) -> list[NodeCommand]:
         waits += (names.CONTROLLER_SELECT,)
     recorder = (*_p("bag", spec.bag), *_p("wait_for_topics", _ros_list(waits)))
     out = [NodeCommand("damper_mux", "cab_controller", "damper_mux", (*common, *mux))]
-    if spec.standalone_recorder:
+    composed = not (spec.standalone_recorder or spec.realtime)
+    if not composed:
         out.insert(0, NodeCommand("recorder", "comfort_eval", "bag_recorder_node",
                                   (*common, *recorder)))
     for name, exe in zip(spec.controllers, spec.executables, strict=True):
@@ -83,7 +85,7 @@ def commands(spec: RunSpec) -> list[NodeCommand]:
         out.append(NodeCommand("controller_select", "cab_controller", "controller_select",
                                (*common, *_p("schedule", _ros_list(schedule)),
                                 *_p("subscribers", 2))))   # mux + recorder
-    if spec.standalone_recorder:
+    if not composed:
         out.append(NodeCommand("plant", "cab_plant", "plant_node", (*common, *plant)))
     else:
         out.append(NodeCommand("plant", "cabrig_study", "plant_with_recorder",

@@ -25,9 +25,10 @@ Starts the cabrig node graph for one run, each node as its own process (`ros2 ru
 where a ros2 CLI with the cabrig packages exists, the console scripts otherwise): the damper
 mux (hosting the controller node of each --controller in its process, hot standby behind it:
 one topic hop fewer per step), the road rig, controller_select (with --switch) and last the
-plant with the bag recorder composed into its process (cabrig_study's plant_with_recorder: the
-plant's messages reach the recorder without a process hop). Records every topic to the bag
-DIR, follows the run's progress
+plant, in lockstep with the bag recorder composed into its process (cabrig_study's
+plant_with_recorder: the plant's messages reach the recorder without a process hop; realtime:
+the recorder its own process, started first). Records every topic to the bag DIR, follows
+the run's progress
 on /diagnostics, stops every process it started (also on Ctrl-C / SIGTERM) and exits 0 when
 the run completed (the plant finished --duration and the recorder closed the bag). Hot
 standby with --standalone-controllers: a controller (not the fallback) that dies while the
@@ -62,9 +63,9 @@ options:
   --standalone-controllers  each controller node its own process (as an external controller
                         runs; a killed one is a hot-standby event) instead of hosted in the
                         mux's process; the same numbers
-  --standalone-recorder  bag_recorder_node its own process, started first and stopped last
-                        (a dead plant then leaves a closed bag), instead of composed with the
-                        plant; the same bag
+  --standalone-recorder  lockstep: bag_recorder_node its own process, started first and
+                        stopped last (a dead plant then leaves a closed bag), instead of
+                        composed with the plant; the same bag (realtime: always)
   --step-timeout S      lockstep: wall s the plant waits for a step's command before the
                         dampers go fail-safe (plant step_timeout; the mux's command_timeout is
                         half of it); default 5, longer than the nodes' own 1 s so that a loaded
