@@ -54,7 +54,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from cabrig_common import dds, names, procs
+from cabrig_common import dds, names, procs, rtsched
 from cabrig_common.background import BackgroundNode
 from cabrig_common.names import DT_NS
 from cabrig_common.plausibility import HORIZON_S
@@ -89,6 +89,10 @@ def parse_args(argv=None):
     ap.add_argument("--standalone-recorder", action="store_true",
                     help="lockstep: the recorder its own process (rig.sh "
                     "--standalone-recorder; realtime runs always have it)")
+    ap.add_argument("--rt-priority", type=int, default=0,
+                    help="realtime: rig.sh --rt-priority N (the loop's nodes under SCHED_FIFO "
+                    "N) and the probe at the same priority, so that it measures the graph "
+                    "rather than its own queueing (default 0: the normal scheduler)")
     ap.add_argument("--domain", type=int, default=150 + os.getpid() % 50,
                     help="ROS_DOMAIN_ID (default 150 + pid %% 50)")
     a = ap.parse_args(argv)
@@ -100,6 +104,9 @@ def parse_args(argv=None):
         ap.error(f"--domain must be in [0, 232], got {a.domain}")
     if a.bag is not None and a.bag.exists():
         ap.error(f"--bag {a.bag} exists")
+    if a.rt_priority and (a.mode != "realtime" or (why := rtsched.refusal(a.rt_priority))):
+        ap.error(f"--rt-priority {a.rt_priority}: "
+                 + ("needs --mode realtime" if a.mode != "realtime" else why))
     a.controller = a.controller or ["skyhook_active_c20", "passive"]
     a.duration = a.minutes * 60 if a.mode == "realtime" else a.sim_hours * 3600
     # realtime: a plant that misses ticks takes longer than its duration in steps: the soak
@@ -314,7 +321,8 @@ def rig_command(a, bag: Path) -> list[str]:
     for c in a.controller:
         cmd += ["--controller", c]
     return (cmd + (["--realtime"] if a.mode == "realtime" else [])
-            + (["--standalone-recorder"] if a.standalone_recorder else []))
+            + (["--standalone-recorder"] if a.standalone_recorder else [])
+            + (["--rt-priority", str(a.rt_priority)] if a.rt_priority else []))
 
 
 def run(a) -> dict:
@@ -322,6 +330,8 @@ def run(a) -> dict:
     os.environ.update(ROS_DOMAIN_ID=str(a.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                       CABRIG_FORK="0")
     dds.apply_network_defaults()
+    if a.rt_priority:  # before the probe's node: its DDS threads inherit the policy
+        rtsched.set_fifo(a.rt_priority)
     tmp = None if a.bag else Path(tempfile.mkdtemp(prefix="soak_"))
     bag = a.bag or tmp / "bag"
     probe = Probe(a.mode == "realtime")

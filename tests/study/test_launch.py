@@ -148,7 +148,7 @@ def test_stop_interrupts_then_kills_what_ignores_sigint(tmp_path):
     """Real processes in their own groups: one ends on SIGINT, one ignores it and is killed
     after the timeout; a grandchild in the group goes too."""
     def start(label, code):
-        return processes.NodeProcess(_PythonCommand(label, "none", "python", (), code),
+        return processes.NodeProcess(_PythonCommand(label, "none", "python", (), code=code),
                                      tmp_path, {}, False)
 
     polite = start("polite", "import time\ntime.sleep(60)")

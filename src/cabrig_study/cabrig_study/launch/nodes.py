@@ -1,7 +1,7 @@
 """The node processes of one graph run: which executables, in which order, with which ROS
 arguments (docs/study.md has the table). Pure: no process is started here."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from cabrig_common import names
 
@@ -18,6 +18,7 @@ class NodeCommand:
     package: str
     executable: str
     ros_args: tuple[str, ...]
+    rt_priority: int = 0   # SCHED_FIFO priority of its process (0: the normal scheduler)
 
     def argv(self, use_ros2: bool) -> list[str]:
         """The command line: `ros2 run <pkg> <exe> ...` or the console script."""
@@ -90,7 +91,8 @@ def commands(spec: RunSpec) -> list[NodeCommand]:
     else:
         out.append(NodeCommand("plant", "cabrig_study", "plant_with_recorder",
                                (*common, *plant, *recorder)))
-    return out
+    loop = {"damper_mux", "road_rig", "plant", *standalone}   # the 400 Hz loop's nodes
+    return [replace(c, rt_priority=spec.rt_priority) if c.label in loop else c for c in out]
 
 
 def bag_keeper(cmds: list[NodeCommand]) -> str:

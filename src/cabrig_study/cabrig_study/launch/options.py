@@ -11,6 +11,7 @@ from pathlib import Path
 
 from cab_controller.presets import PRESETS
 from cabrig_common.plausibility import HORIZON_S
+from cabrig_common.rtsched import MAX_PRIORITY, refusal
 
 PROG = "rig.sh"
 HARDWARE = ("active", "semi_active", "active_ideal", "semi_active_ideal", "passive",
@@ -60,6 +61,11 @@ options:
                         driving for the lane changes, rig for every other scenario
   --params-file FILE    ROS parameters YAML passed to every node (vehicle overrides)
   --realtime            wall-clock run (400 Hz timers) instead of lockstep sim time
+  --rt-priority N       with --realtime: the plant, the mux (with its hosted controllers),
+                        the road rig and standalone controllers under SCHED_FIFO priority N
+                        (1..98; the recorder keeps the normal scheduler); refused before the
+                        start where the OS does not allow it (needs root, CAP_SYS_NICE or
+                        `ulimit -r N`)
   --standalone-controllers  each controller node its own process (as an external controller
                         runs; a killed one is a hot-standby event) instead of hosted in the
                         mux's process; the same numbers
@@ -82,7 +88,7 @@ exit status: 0 run completed, 1 run failed (see DIR/logs/), 2 invalid options, 1
 # option -> RunSpec field; value options and flags
 VALUED = ("--scenario", "--controller", "--select", "--fallback", "--switch", "--duration",
           "--seed", "--speed", "--hardware", "--hardware-front", "--hardware-rear", "--bag",
-          "--params-file", "--configuration", "--timeout", "--step-timeout")
+          "--params-file", "--configuration", "--timeout", "--step-timeout", "--rt-priority")
 REPEATED = ("--controller", "--switch")
 FLAGS = ("--realtime", "--quiet", "--standalone-controllers", "--standalone-recorder")
 
@@ -118,6 +124,7 @@ class RunSpec:
     quiet: bool = False
     standalone: bool = False                     # controllers as processes, not hosted
     standalone_recorder: bool = False            # the recorder a process, not with the plant
+    rt_priority: int = 0                         # SCHED_FIFO priority of the loop (0: none)
 
     @property
     def executables(self) -> tuple[str, ...]:
@@ -253,6 +260,16 @@ def check(o: dict, scenarios: dict) -> RunSpec:
     params_file = o.get("--params-file")
     if params_file and not Path(params_file).is_file():
         problems.append(f"--params-file {params_file!r} does not exist")
+    rt_priority = o.get("--rt-priority")
+    if rt_priority is not None:
+        if "--realtime" not in o:
+            problems.append("--rt-priority needs --realtime (lockstep runs wait for each other "
+                            "anyway)")
+        elif not rt_priority.isdigit():
+            problems.append(f"--rt-priority must be an integer in 1 .. {MAX_PRIORITY}, got "
+                            f"{rt_priority!r}")
+        elif why := refusal(int(rt_priority)):
+            problems.append(f"--rt-priority {rt_priority}: {why}")
     bag = o.get("--bag")
     if not bag:
         problems.append("--bag DIR is required")
@@ -275,7 +292,8 @@ def check(o: dict, scenarios: dict) -> RunSpec:
         step_timeout=float(o.get("--step-timeout", DEFAULT_STEP_TIMEOUT)),
         timeout=float(o["--timeout"]) if "--timeout" in o else 120.0 + 20.0 * duration,
         quiet="--quiet" in o, standalone="--standalone-controllers" in o,
-        standalone_recorder="--standalone-recorder" in o)
+        standalone_recorder="--standalone-recorder" in o,
+        rt_priority=int(rt_priority) if rt_priority and rt_priority.isdigit() else 0)
 
 
 def scenario_durations() -> dict:

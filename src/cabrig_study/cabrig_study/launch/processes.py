@@ -9,6 +9,7 @@ Without a ros2 CLI the nodes of a run are forked from one interpreter that impor
 processes, a fraction of the start-up CPU.
 """
 
+import functools
 import json
 import os
 import shutil
@@ -18,6 +19,8 @@ import sys
 import threading
 import time
 from pathlib import Path
+
+from cabrig_common import rtsched
 
 from .nodes import NodeCommand
 
@@ -45,10 +48,11 @@ class NodeProcess:
         self.cmd = cmd
         self.label = cmd.label
         self.log_path = log_dir / f"{cmd.label}.log"
+        fifo = functools.partial(rtsched.set_fifo, cmd.rt_priority) if cmd.rt_priority else None
         with open(self.log_path, "w") as log:
             self.popen = subprocess.Popen(cmd.argv(ros2), stdout=log, stderr=subprocess.STDOUT,
                                           stdin=subprocess.DEVNULL, env=env,
-                                          start_new_session=True)
+                                          start_new_session=True, preexec_fn=fifo)
         self.pid = self.popen.pid
 
     def alive(self) -> bool:
@@ -125,7 +129,8 @@ class Zygote:
 
     def __init__(self, cmds: list[NodeCommand], log_dir: Path, env: dict):
         self.nodes = [ForkedNode(c, log_dir / f"{c.label}.log", self) for c in cmds]
-        request = {"nodes": [{"argv": c.argv(False), "log": str(n.log_path)}
+        request = {"nodes": [{"argv": c.argv(False), "log": str(n.log_path),
+                              "rt_priority": c.rt_priority}
                              for c, n in zip(cmds, self.nodes, strict=True)]}
         self._exited: dict[int, int] = {}
         self._cond = threading.Condition()

@@ -2,16 +2,18 @@
 (issue 15 start-up).
 
 `python -m cabrig_study.launch.zygote` reads a JSON request on stdin, {"nodes": [{"argv":
-[executable, ...], "log": path}, ...]}: it imports what every node imports (`BASE`: numpy,
-scipy.linalg, rclpy, the message packages, cabrig_common; about half of a node process's
-start-up CPU), then forks one child per node at once. Each child, a real process and leader of
-a session of its own (as `Popen(start_new_session=True)`), its stdout and stderr to its log,
-imports the rest of its executable's console-script entry point in parallel with the others
-and runs its `main(argv)` as the console script would. rclpy is initialised only in the
-children. A child's /proc/<pid>/comm is its executable's name (15 characters at most), its
-command line the zygote's: tools that find nodes by command line run with CABRIG_FORK=0.
-The zygote writes `started <index> <pid>` for each child, then `exited <pid> <status>` as
-each ends (status as Popen's returncode: -N for signal N) on stdout, and exits once all have.
+[executable, ...], "log": path, "rt_priority": N}, ...]} (N > 0: the child runs under
+SCHED_FIFO N, `cabrig_common.rtsched`; refused: `error: ...` in its log, exit 2): it imports
+what every node imports (`BASE`: numpy, scipy.linalg, rclpy, the message packages,
+cabrig_common; about half of a node process's start-up CPU), then forks one child per node at
+once. Each child, a real process and leader of a session of its own (as
+`Popen(start_new_session=True)`), its stdout and stderr to its log, imports the rest of its
+executable's console-script entry point in parallel with the others and runs its `main(argv)`
+as the console script would. rclpy is initialised only in the children. A child's
+/proc/<pid>/comm is its executable's name (15 characters at most), its command line the
+zygote's: tools that find nodes by command line run with CABRIG_FORK=0. The zygote writes
+`started <index> <pid>` for each child, then `exited <pid> <status>` as each ends (status as
+Popen's returncode: -N for signal N) on stdout, and exits once all have.
 """
 
 import importlib
@@ -22,6 +24,8 @@ import sys
 import traceback
 from importlib.metadata import entry_points
 
+from cabrig_common.rtsched import set_fifo
+
 BASE = ("numpy", "scipy.linalg", "yaml", "rclpy", "rclpy.executors", "rclpy.experimental",
         "rclpy.serialization", "sensor_msgs.msg", "std_msgs.msg", "rosgraph_msgs.msg",
         "diagnostic_msgs.msg", "rcl_interfaces.msg", "cabrig_common.node_runner",
@@ -29,7 +33,7 @@ BASE = ("numpy", "scipy.linalg", "yaml", "rclpy", "rclpy.executors", "rclpy.expe
         "cabrig_common.cdr", "cabrig_common.plausibility", "cabrig_common.vehicle")
 
 
-def _child(entry, argv: list[str], log: str) -> None:
+def _child(entry, argv: list[str], log: str, rt_priority: int = 0) -> None:
     os.setsid()
     try:  # its name in ps, top and /proc/<pid>/comm: the executable's (its cmdline stays ours)
         with open("/proc/self/comm", "w") as f:
@@ -43,6 +47,12 @@ def _child(entry, argv: list[str], log: str) -> None:
     os.dup2(fd, 2)
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if rt_priority:
+        try:
+            set_fifo(rt_priority)
+        except OSError as exc:
+            print(f"error: SCHED_FIFO priority {rt_priority} refused: {exc}", flush=True)
+            os._exit(2)
     os._exit(run_script(lambda: entry.load()(argv), argv))
 
 
@@ -77,7 +87,7 @@ def serve(request: dict, out) -> int:
     for i, n in enumerate(nodes):
         pid = os.fork()
         if pid == 0:
-            _child(scripts[n["argv"][0]], n["argv"], n["log"])
+            _child(scripts[n["argv"][0]], n["argv"], n["log"], n.get("rt_priority", 0))
         children.add(pid)
         print(f"started {i} {pid}", file=out, flush=True)
     while children:
