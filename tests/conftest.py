@@ -13,6 +13,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from contextlib import contextmanager
 from functools import cache
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -220,6 +221,17 @@ def nodes(ros_domain, tmp_path):
     procs = NodeProcesses(tmp_path)
     yield procs
     procs.stop_all()
+
+
+@contextmanager
+def reaped(proc: subprocess.Popen):
+    """`proc` (a process the test started) killed and reaped if it still runs at the end."""
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(30)
 
 
 def wait_for(predicate, timeout: float, step: float = 0.02) -> bool:

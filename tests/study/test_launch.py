@@ -10,7 +10,7 @@ import time
 from dataclasses import dataclass
 
 import pytest
-from conftest import REPO, wait_for
+from conftest import REPO, reaped, wait_for
 
 from cabrig_common import procs
 from cabrig_study.launch import processes
@@ -179,11 +179,10 @@ def test_stop_interrupts_then_kills_what_ignores_sigint(tmp_path):
 def test_interrupt_stops_every_node_and_closes_the_bag(ros_domain, tmp_path):
     """SIGINT to rig.sh mid-run: exit 130, every node it started gone, the bag closed."""
     bag = tmp_path / "bag"
-    rig = subprocess.Popen([str(REPO / "scripts" / "rig.sh"), "--scenario", "less",
-                            "--controller", "passive", "--duration", "60", "--quiet",
-                            "--bag", str(bag)],
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
+    with reaped(subprocess.Popen([str(REPO / "scripts" / "rig.sh"), "--scenario", "less",
+                                  "--controller", "passive", "--duration", "60", "--quiet",
+                                  "--bag", str(bag)], stdout=subprocess.PIPE,
+                                 stderr=subprocess.STDOUT, text=True)) as rig:
         plant_log = tmp_path / "bag.logs" / "plant.log"
         assert wait_for(lambda: plant_log.exists() and "inputs present" in plant_log.read_text(),
                         90)
@@ -195,10 +194,6 @@ def test_interrupt_stops_every_node_and_closes_the_bag(ros_domain, tmp_path):
         # mux, the recorder composed with the plant
         rig.send_signal(signal.SIGINT)
         out, _ = rig.communicate(timeout=90)
-    finally:
-        if rig.poll() is None:
-            rig.kill()
-            rig.wait(30)
     assert rig.returncode == 130, out[-3000:]
     assert "interrupted; stopping the nodes" in out
     assert not [p for p in nodes if os.path.exists(f"/proc/{p}")]

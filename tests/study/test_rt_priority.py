@@ -7,7 +7,7 @@ import shutil
 import subprocess
 
 import pytest
-from conftest import REPO, wait_for
+from conftest import REPO, reaped, wait_for
 
 from cabrig_common import procs, rtsched
 from cabrig_study.launch.nodes import commands
@@ -70,12 +70,11 @@ def _policy(pid: int) -> tuple[int, int] | None:
 def test_a_realtime_run_under_sched_fifo(ros_domain, tmp_path, fork):
     """Each node process of the loop and every thread in it (Fast DDS's too) is SCHED_FIFO 10
     while the run goes; the recorder's are not; the run completes with its bag."""
-    rig = subprocess.Popen([RIG, *_argv(tmp_path, "--realtime", "--rt-priority", "10",
-                                        "--duration", "3", "--quiet")],
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                           env=dict(os.environ, CABRIG_FORK=fork))
     seen = {}
-    try:
+    with reaped(subprocess.Popen([RIG, *_argv(tmp_path, "--realtime", "--rt-priority", "10",
+                                              "--duration", "3", "--quiet")],
+                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                 env=dict(os.environ, CABRIG_FORK=fork))) as rig:
         plant_log = tmp_path / "b.logs" / "plant.log"
         assert wait_for(lambda: plant_log.exists() and "inputs present" in plant_log.read_text(),
                         90)
@@ -89,10 +88,6 @@ def test_a_realtime_run_under_sched_fifo(ros_domain, tmp_path, fork):
             seen[comm] = {_policy(t) for t in threads} - {None}
             seen[comm + " threads"] = len(threads)
         out, _ = rig.communicate(timeout=120)
-    finally:
-        if rig.poll() is None:
-            rig.kill()
-            rig.wait(30)
     assert rig.returncode == 0, out[-3000:]
     fifo = {(os.SCHED_FIFO, 10)}
     for node in ("plant_node", "damper_mux", "road_rig_node"):
