@@ -110,13 +110,15 @@ def test_vehicle_file_is_a_ros_params_file_with_units_and_sources():
 def test_node_runner_help_and_config_error(tmp_path, ros_domain):
     script = tmp_path / "n.py"
     script.write_text(
+        "import gc\n"
         "from cabrig_common.node_runner import CabrigNode, main_for\n"
         "from cabrig_common.params import Param, ParamSet, positive\n"
         "class N(CabrigNode):\n"
         "    def __init__(self):\n"
         "        super().__init__('n')\n"
         "        ParamSet(self, [Param('gain', 1.0, 'gain', positive)])\n"
-        "        self.create_timer(0.05, lambda: self.finish(3))\n"
+        "        self.create_timer(0.05, lambda: self.finish(3 if gc.get_freeze_count() > 10_000 "
+        "else 4))\n"
         "main_for(N, 'usage: n [--ros-args ...]')()\n"
     )
 
@@ -129,7 +131,8 @@ def test_node_runner_help_and_config_error(tmp_path, ros_domain):
     assert r.returncode == 0 and "usage: n" in r.stdout
     r = run("--ros-args", "-p", "gain:=-2.0")
     assert r.returncode == 2 and "gain" in r.stderr
-    assert run().returncode == 3  # finish(code) ends the process with that code
+    assert run().returncode == 3  # finish(code) ends the process with that code; the heap of
+    # the imports and the node was frozen (out of the collector's reach) before the spin
     r = run(CABRIG_DDS_PROFILE="wan")
     assert r.returncode == 2 and "error: CABRIG_DDS_PROFILE='wan'; valid: loopback" in r.stderr
 

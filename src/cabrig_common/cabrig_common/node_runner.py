@@ -13,9 +13,14 @@ damper_mux's hosted controllers) are spun, closed and destroyed with it; once th
 finished, a companion with a `draining()` method (the bag recorder composed with the plant) is
 spun alone until it returns False, so that it stores what is still in flight. Never call the
 EventsExecutor's spin() without a timeout (rclpy 7.1.6 hangs there); spin in slices as `run`
-does.
+does. Once the node is built, everything allocated so far (the imported libraries, the model,
+the node) is moved out of the garbage collector's reach (`gc.freeze()`): a full collection of
+that heap takes ~25-45 ms on this machine (10-18 steps of the 400 Hz loop), and Python would
+otherwise repeat it whenever enough of the run's own objects have outlived two younger
+collections; the collector still collects what the run allocates afterwards.
 """
 
+import gc
 import os
 import sys
 
@@ -93,6 +98,8 @@ def run(node_factory, help_text: str, argv=None) -> int:
             raise ConfigError(f"invalid parameter: {exc}") from None
         for n in (node, *node.companions):
             executor.add_node(n)
+        gc.collect()
+        gc.freeze()
         # rclpy 7.1.6's EventsExecutor never returns from spin() or from
         # spin_until_future_complete() without a timeout: spin in slices instead.
         while rclpy.ok() and not node.exit_future.done():
