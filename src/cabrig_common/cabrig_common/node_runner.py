@@ -15,7 +15,7 @@ spun alone until it returns False, so that it stores what is still in flight. Ne
 EventsExecutor's spin() without a timeout (rclpy 7.1.6 hangs there); spin in slices as `run`
 does. Once the node is built, everything allocated so far (the imported libraries, the model,
 the node) is moved out of the garbage collector's reach (`gc.freeze()`): a full collection of
-that heap takes ~25-45 ms on this machine (10-18 steps of the 400 Hz loop), and Python would
+that heap took 46 ms on this machine under load (18 steps of the 400 Hz loop), and Python would
 otherwise repeat it whenever enough of the run's own objects have outlived two younger
 collections; the collector still collects what the run allocates afterwards.
 """

@@ -28,9 +28,12 @@ def refusal(priority: int) -> str | None:
     process), else why not."""
     if not 1 <= priority <= MAX_PRIORITY:
         return f"the SCHED_FIFO priority must be an integer in 1 .. {MAX_PRIORITY}"
-    probe = subprocess.run([sys.executable, "-c", "import sys\nfrom cabrig_common.rtsched "
-                            f"import set_fifo\nset_fifo({priority})"],
-                           capture_output=True, text=True)
+    try:
+        probe = subprocess.run([sys.executable, "-c", "from cabrig_common.rtsched import "
+                                f"set_fifo\nset_fifo({priority})"],
+                               capture_output=True, text=True, timeout=60)
+    except subprocess.TimeoutExpired:
+        return "the check of SCHED_FIFO (a child process) did not finish within 60 s"
     if probe.returncode == 0:
         return None
     reason = (probe.stderr.strip().splitlines() or ["unknown error"])[-1]
