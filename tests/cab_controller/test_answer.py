@@ -5,12 +5,16 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cab_controller.answer import StateAnswerer, Unanswered
 from cab_controller.laws import make_law
 from cabrig_common import names
 from cabrig_common.cdr import joint_state_cdr, parse_joint_state
+from cabrig_common.msgs import InvalidMessage
 from cabrig_common.names import DT_NS
+from cabrig_common.plausibility import Implausible
 
 RNG = np.random.default_rng(3)
 
@@ -78,3 +82,40 @@ def test_time_going_back_is_a_new_run_with_fresh_filters():
     assert again[0].new_run and not any(a.new_run for a in again[1:])
     assert [a.forces for a in again] == [fresh.answer(raw, k * DT_NS).forces
                                          for k, (raw, _, _) in enumerate(first)]
+
+
+LIMIT = {"velocity": 100.0, "position": 10.0}  # plausibility.LIMITS, written out
+VALUES = st.one_of(st.floats(-150, 150), st.sampled_from([math.nan, math.inf, -math.inf,
+                                                          100.0, -100.0, 10.0, -10.0]))
+
+
+@settings(max_examples=300, deadline=None)
+@given(preset=st.sampled_from(["skyhook_active_c20", "tuned_semi"]),  # strokes: tuned_semi
+       pos=st.lists(VALUES, min_size=8, max_size=8),
+       vel=st.lists(VALUES, min_size=8, max_size=8),
+       reorder=st.booleans())
+def test_the_usual_path_answers_exactly_what_the_full_checks_answer(preset, pos, vel, reorder):
+    """The fast path for a state in the usual form (names in order, values within the limits)
+    gives the same forces as the full checks, and declines every state they would refuse."""
+    joints = list(names.STATE_NAMES)
+    if reorder:
+        joints = joints[1:] + joints[:1]
+    raw = joint_state_cdr(0, joints, position=pos, velocity=vel)
+    law = make_law(preset)
+    answerer = StateAnswerer(law, 0.1, sim_time=True)
+    msg = parse_joint_state(raw)
+    usual = answerer._usual(msg)
+    try:
+        full = answerer._checked(msg)
+    except (InvalidMessage, Implausible):
+        assert usual == (None, None)
+        return
+    if usual[0] is None:  # declined: only a reordered state, which the full checks sort
+        assert reorder
+        return
+    assert not reorder
+    assert usual[0].tolist() == full[0].tolist()
+    assert (usual[1] is None) == (not law.uses_stroke)
+    if law.uses_stroke:
+        assert usual[1].tolist() == full[1].tolist()
+    assert all(abs(v) <= LIMIT["velocity"] for v in vel)

@@ -7,17 +7,23 @@ state's CDR bytes with `cabrig_common.cdr.JointStateParser`, check names, length
 (`plausibility.ClockGate`; sim time in lockstep), reset the law's filters on a new run, and
 answer with the law's forces stamped like the state, as the CDR bytes of the command
 (sensor_msgs/JointState `fl fr rl rr`, effort N). So a hosted law sees exactly what a standalone
-node sees.
+node sees. A state in the usual form (the plant's names in its order, every value within its
+limit) skips the checks' sorting and copies; any other goes through them, which name the fault
+(the same answer or refusal either way: tests/cab_controller/test_answer.py). That is 35 % of
+the mux's CPU for a state with two hosted controllers (bench: docs/cab_controller.md).
 """
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from cabrig_common import names
 from cabrig_common.cdr import JointStateCdr, JointStateParser, MalformedCdr, stamp_bytes
 from cabrig_common.msgs import InvalidMessage, read_joint_state
-from cabrig_common.plausibility import ClockGate, Implausible, check_values
+from cabrig_common.plausibility import LIMITS, ClockGate, Implausible, check_values
+
+_N = len(names.STATE_NAMES)
+_V, _P = LIMITS["velocity"], LIMITS["position"]
 
 
 class Unanswered(ValueError):
@@ -29,8 +35,7 @@ class Unanswered(ValueError):
         self.key, self.kind = key, kind
 
 
-@dataclass(frozen=True)
-class Answer:
+class Answer(NamedTuple):
     stamp_ns: int       # the state's stamp, also the command's
     forces: list        # N, fl fr rl rr (+ pushes the cab up)
     data: bytes         # the command's CDR bytes
@@ -46,20 +51,40 @@ class StateAnswerer:
         self._parse = JointStateParser()
         self._cmd = JointStateCdr("", names.CORNERS, ("effort",))
 
+    def _usual(self, msg):
+        """(velocities, positions or None) of a state in the usual form (the names in the
+        plant's order, every value within its plausibility limit), else (None, None)."""
+        v = msg.velocity
+        if msg.name != names.STATE_NAMES or len(v) != _N or not all(
+                -_V <= x <= _V for x in v):  # False for NaN too
+            return None, None
+        if not self.law.uses_stroke:
+            return np.array(v), None
+        p = msg.position
+        if len(p) != _N or not all(-_P <= x <= _P for x in p):
+            return None, None
+        return np.array(v), np.array(p)
+
+    def _checked(self, msg):
+        """As `_usual`, for any state: raises InvalidMessage or Implausible naming the fault."""
+        uses_stroke = self.law.uses_stroke
+        fields = ("velocity", "position") if uses_stroke else ("velocity",)
+        state = read_joint_state(msg, names.STATE_NAMES, fields)
+        check_values("velocity", state["velocity"])
+        if uses_stroke:
+            check_values("position", state["position"])
+        return state["velocity"], state.get("position")
+
     def answer(self, raw, now_ns: int) -> Answer:
         """The answer to the state in the CDR bytes `raw`, judged at `now_ns` (the node's
         clock); raises Unanswered."""
         law = self.law
         try:
             msg = self._parse(raw)
-            fields = ("velocity", "position") if law.uses_stroke else ("velocity",)
-            state = read_joint_state(msg, names.STATE_NAMES, fields)
-            v = state["velocity"]
-            check_values("velocity", v)
-            stroke = None
-            if law.uses_stroke:
-                check_values("position", state["position"])
-                stroke = state["position"][:4] - state["position"][4:]
+            v, pos = self._usual(msg)
+            if v is None:  # anything unusual: the full checks, which name what is wrong
+                v, pos = self._checked(msg)
+            stroke = pos[:4] - pos[4:] if law.uses_stroke else None
             new_run = self.gate.check(msg.stamp_ns, now_ns)
         except MalformedCdr as exc:
             raise Unanswered("rejected_states", f"state not answered: {exc}", "malformed") from None
@@ -69,7 +94,7 @@ class StateAnswerer:
         if new_run:  # time went back (a new run): start the filters afresh
             law.reset()
         forces = law.control(v[:4], v[4:], stroke)
-        if not np.all(np.isfinite(forces)):
+        if not np.isfinite(forces).all():
             raise Unanswered("nonfinite_commands",
                              f"law gave non-finite forces {forces.tolist()}")
         m = self._cmd
