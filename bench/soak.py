@@ -20,7 +20,9 @@ way and still reports) with hot standby
   arrival - the state's stamp (the plant's wall clock when it published it). Lockstep (sim-time
   stamps): arrival of the command - arrival of the state at the probe (the plant's state -> the
   controller -> the mux -> the probe, without the first hop). The probe's own executor delay
-  is included: the figure is an upper bound of what the plant sees;
+  is included: the figure is an upper bound of what the plant sees. Realtime also: the command
+  latency the plant itself measured (the age of each valid command on arrival, from its last
+  /diagnostics: p50/p99 to 10 us bins, the maximum exact);
 - RSS of every process of the graph (rig.sh and its descendants, /proc/<pid>/status VmRSS)
   every `--rss-every` s, with its least-squares slope in kB/min after the first minute;
 - the machine load (1-min load average) while it ran.
@@ -276,6 +278,8 @@ def summarise(a, rc: int, wall_s: float, bagf: dict, probe: Probe, sampler: Samp
         "mux": {k: counter(diag, "damper_mux", k) for k in ("fallbacks", "timeouts",
                                                             "forwarded", "skipped_steps")},
         "command_latency": spread_ms(probe.latency_ns),
+        "plant_command_latency": {k: diag.get("plant_node", {}).get(f"command_latency_{k}")
+                                  for k in ("p50_ms", "p99_ms", "max_ms", "n")},
         "rss": rss_figures(sampler.rss, WARMUP_S),
     }
     if a.mode == "lockstep":
@@ -300,8 +304,14 @@ def print_figures(f: dict) -> None:
         f"  plant: {f['plant']}",
         f"  per minute: {f['plant_per_minute']}",
         f"  mux: {f['mux']}",
-        f"  command latency p50 {lat.get('p50_ms')} p99 {lat.get('p99_ms')} max "
+        f"  command latency at the probe p50 {lat.get('p50_ms')} p99 {lat.get('p99_ms')} max "
         f"{lat.get('max_ms')} ms (n {lat['n']})",
+    ]
+    if f["mode"] == "realtime":
+        pl = f["plant_command_latency"]
+        lines.append(f"  command latency at the plant p50 {pl['p50_ms']} p99 {pl['p99_ms']} max "
+                     f"{pl['max_ms']} ms (n {pl['n']})")
+    lines += [
         "  RSS [kB]: first / last / peak, slope after the first minute [kB/min]:"]
     for name, r in f["rss"].items():
         lines.append(f"    {name:28s} {r['first_kb']:8d} {r['last_kb']:8d} {r['peak_kb']:8d} "

@@ -24,6 +24,7 @@ setup(
             "cabrig_sweep = cabrig_study.sweep:main",
             "cabrig_tune = cabrig_study.tune:main",
             "plant_with_recorder = cabrig_study.compose:main",
+            "plant_with_mux = cabrig_study.compose:mux_main",
         ],
     },
 )

@@ -17,7 +17,7 @@ import pytest
 from cab_plant.hardware import Hardware
 from cab_plant.node.lockstep import Lockstep
 from cab_plant.node.params import PARAMS
-from cab_plant.node.realtime import Realtime
+from cab_plant.node.realtime import LatencyHistogram, Realtime
 from cab_plant.node.road import road_input
 from cab_plant.node.stepper import ENDING, OK, RUNNING, STARTING, WARN
 from cab_plant.params import truck_params
@@ -392,3 +392,28 @@ def test_realtime_ticks_with_the_newest_command_and_road():
     assert all(same(f, w) for (_, f), w in zip(r.sent, want, strict=True))
     r.plant.command(None, None, ("malformed", "3 bytes"))  # an invalid command of no stamp
     assert r.values["rejected_commands.malformed"] == 1 and r.plant.invalid_run == 1
+
+
+def test_realtime_reports_the_age_of_each_command_on_arrival():
+    """The command latency the plant reports is each valid command's age on arrival (its stamp
+    is the state's, on the plant's wall clock): p50/p99 to the upper edge of their 10 us bin,
+    the maximum exact, refused commands not counted."""
+    r = Rig(mode=Realtime, stale_after=0.01)
+    r.road(0)
+    r.plant.start()
+    ages_us = [50, 120, 130, 140, 400, 410, 420, 430, 440, 2345.6]  # the last one 2.3456 ms
+    for age in ages_us:
+        r.plant.command(r.wall_ns() - round(age * 1e3), force(1))
+    r.plant.command(r.wall_ns() - 20_000_000, force(1))  # stale: refused, not counted
+    r.plant.report_latency()
+    v = r.values
+    assert v["command_latency_n"] == 10 and v["rejected_commands.stale"] == 1
+    assert v["command_latency_max_ms"] == 2.346  # rounded to the us
+    assert v["command_latency_p50_ms"] == 0.41  # the 5th of 10 lies in [400, 410) us
+    assert v["command_latency_p99_ms"] == 2.346  # its bin's edge is beyond the maximum
+    # beyond the histogram's range (50 ms): the last bin, the maximum still exact
+    h = LatencyHistogram(bin_ns=1000, bins=10)
+    for ns in (500, 1500, 99_999):
+        h.add(ns)
+    assert h.counts.tolist() == [1, 1, 0, 0, 0, 0, 0, 0, 0, 1] and h.max_ns == 99_999
+    assert h.percentile_ns(50) == 2000 and h.percentile_ns(100) == 99_999

@@ -38,7 +38,8 @@ def test_every_console_script_resolves_to_a_callable():
     for exe in ("plant_node", "road_rig_node", "road_export", "passive_controller",
                 "skyhook_controller", "modal_skyhook_controller", "lqr_controller", "damper_mux",
                 "controller_select", "bag_recorder_node", "comfort_monitor_node", "comfort_eval",
-                "cabrig_study", "cabrig_sweep", "cabrig_tune", "plant_with_recorder"):
+                "cabrig_study", "cabrig_sweep", "cabrig_tune", "plant_with_recorder",
+                "plant_with_mux"):
         assert exe in names
     for e in scripts:
         assert callable(e.load()), e.name

@@ -1,7 +1,10 @@
-"""plant_with_recorder (cabrig_study.compose): the plant and the bag recorder in one process.
+"""plant_with_recorder and plant_with_mux (cabrig_study.compose): the plant with the bag
+recorder, or with the damper mux and its hosted controllers, in one process.
 
-What it records, against the recorder as a process of its own, is test_hosted_controllers';
-its SIGKILL is test_kill's; here: --help, refused configurations, a stop signal."""
+What plant_with_recorder records, against the recorder as a process of its own, is
+test_hosted_controllers'; its SIGKILL is test_kill's; plant_with_mux runs in rig.sh's realtime
+tests (test_rt_priority, test_realtime_*); here: --help, refused configurations, a stop
+signal, the composed realtime loop."""
 
 import signal
 import time
@@ -23,6 +26,23 @@ def test_help_names_both_nodes(nodes):
     assert p.wait(30) == 0
     out = nodes.output(p)
     assert "plant_node: the truck" in out and "bag_recorder_node: record" in out
+
+
+def test_help_of_the_plant_with_the_mux(nodes):
+    p = nodes.start("plant_with_mux", "--help")
+    assert p.wait(30) == 0
+    out = nodes.output(p)
+    assert "plant_node: the truck" in out and "damper_mux: forwards" in out
+
+
+@pytest.mark.parametrize(("param", "value", "says"), [
+    ("hardware_front", "rocket", "error: invalid parameter"),   # the plant's
+    ("controllers", "[passive, passive]", "names repeat"),      # the mux's
+    ("hosted", "[rocket]", "not controller presets")])
+def test_a_refused_parameter_of_either_node_is_an_error(nodes, param, value, says):
+    p = nodes.start("plant_with_mux", params={"mode": "realtime", param: value})
+    assert p.wait(60) == 2, nodes.output(p)
+    assert says in nodes.output(p)
 
 
 def test_a_refused_plant_parameter_leaves_no_bag(nodes, tmp_path):

@@ -127,13 +127,27 @@ def test_controllers_in_the_mux_and_the_recorder_with_the_plant_by_default(tmp_p
 
 
 def test_realtime_command_lines(tmp_path):
+    """Realtime: the recorder its own process (in the plant's it holds up the 400 Hz timer),
+    the mux with its hosted controllers in the plant's (plant_with_mux) unless
+    --standalone-mux; the same parameters either way."""
     cmds = commands(_spec(tmp_path, "--realtime"))
+    assert [c.label for c in cmds] == ["recorder", "road_rig", "plant"]
     by = {c.label: " ".join(c.argv(False)) for c in cmds}
     assert all("-p mode:=realtime -p use_sim_time:=false" in a for a in by.values())
-    assert "step_timeout" not in by["plant"] and "command_timeout" not in by["damper_mux"]
+    assert "step_timeout" not in by["plant"] and "command_timeout" not in by["plant"]
+    assert bag_keeper(cmds) == "recorder" and by["plant"].startswith("plant_with_mux ")
+    assert cmds[-1].argv(True)[:4] == ["ros2", "run", "cabrig_study", "plant_with_mux"]
+    mux = ("-p controllers:=['skyhook_semi_c5', 'passive'] -p initial:=skyhook_semi_c5 "
+           "-p fallback:=passive -p hosted:=['skyhook_semi_c5', 'passive']")
+    assert by["plant"].endswith("-p wait_for_recorder:=false " + mux)
+    assert "-p state_subscribers:=2 " in by["plant"]  # the mux and the recorder
+    alone = commands(_spec(tmp_path, "--realtime", "--standalone-mux"))
+    assert [c.label for c in alone] == ["recorder", "damper_mux", "road_rig", "plant"]
+    by = {c.label: " ".join(c.argv(False)) for c in alone}
+    assert mux in by["damper_mux"] and by["plant"].startswith("plant_node ")
     assert by["plant"].endswith("-p wait_for_recorder:=false")
-    # realtime: the recorder its own process (in the plant's it holds up the 400 Hz timer)
-    assert bag_keeper(cmds) == "recorder" and by["plant"].startswith("plant_node ")
+    with pytest.raises(RigArgError, match="--standalone-mux needs --realtime"):
+        _spec(tmp_path, "--standalone-mux")
 
 
 @dataclass(frozen=True)

@@ -36,8 +36,12 @@ def test_the_loop_nodes_get_the_priority_and_the_recorder_does_not(tmp_path):
     cmds = commands(parse(_argv(tmp_path, "--realtime", "--rt-priority", "10",
                                 "--standalone-controllers", "--switch", "1:passive")))
     got = {c.label: c.rt_priority for c in cmds}
-    assert got == {"recorder": 0, "damper_mux": 10, "skyhook_active_c20": 10, "passive": 10,
-                   "road_rig": 10, "controller_select": 0, "plant": 10}
+    assert got == {"recorder": 0, "skyhook_active_c20": 10, "passive": 10, "road_rig": 10,
+                   "controller_select": 0, "plant": 10}  # the mux in the plant's process
+    cmds = commands(parse(_argv(tmp_path, "--realtime", "--rt-priority", "10",
+                                "--standalone-mux")))
+    assert {c.label: c.rt_priority for c in cmds} == {"recorder": 0, "damper_mux": 10,
+                                                      "road_rig": 10, "plant": 10}
     assert {c.rt_priority for c in commands(parse(_argv(tmp_path, "--realtime")))} == {0}
 
 
@@ -66,13 +70,15 @@ def _policy(pid: int) -> tuple[int, int] | None:
 
 @needs_fifo
 @pytest.mark.graph
-@pytest.mark.parametrize("fork", ["1", "0"])  # nodes forked by the zygote / console scripts
-def test_a_realtime_run_under_sched_fifo(ros_domain, tmp_path, fork):
+@pytest.mark.parametrize(("fork", "mux", "loop"), [  # forked by the zygote / console scripts
+    ("1", (), ("plant_with_mux", "road_rig_node")),
+    ("0", ("--standalone-mux",), ("plant_node", "damper_mux", "road_rig_node"))])
+def test_a_realtime_run_under_sched_fifo(ros_domain, tmp_path, fork, mux, loop):
     """Each node process of the loop and every thread in it (Fast DDS's too) is SCHED_FIFO 10
     while the run goes; the recorder's are not; the run completes with its bag."""
     seen = {}
     with reaped(subprocess.Popen([RIG, *_argv(tmp_path, "--realtime", "--rt-priority", "10",
-                                              "--duration", "3", "--quiet")],
+                                              "--duration", "3", "--quiet", *mux)],
                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                  env=dict(os.environ, CABRIG_FORK=fork))) as rig:
         plant_log = tmp_path / "b.logs" / "plant.log"
@@ -90,7 +96,7 @@ def test_a_realtime_run_under_sched_fifo(ros_domain, tmp_path, fork):
         out, _ = rig.communicate(timeout=120)
     assert rig.returncode == 0, out[-3000:]
     fifo = {(os.SCHED_FIFO, 10)}
-    for node in ("plant_node", "damper_mux", "road_rig_node"):
+    for node in loop:
         assert seen[node] == fifo and seen[node + " threads"] > 3, (node, seen)
     assert seen["bag_recorder_no"] == {(os.SCHED_OTHER, 0)}, seen
     assert (tmp_path / "b" / "metadata.yaml").is_file()

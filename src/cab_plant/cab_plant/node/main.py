@@ -264,6 +264,8 @@ class PlantNode(CabrigNode):
         self._rate_ref = (now, k, cpu)
         self.diag.set("steps", k)
         self.diag.set("sim_time_s", round(k * names.DT, 4))
+        if not self.lockstep:
+            self.plant.report_latency()
 
 
 main = main_for(PlantNode, HELP)

@@ -5,15 +5,43 @@ The state goes out stamped with the wall time `wall_ns()` (ns since the epoch). 
 stamp is more than `stale_after` ahead of or behind it is refused (cabrig_common.plausibility);
 one older than `stale_after` at a tick is stale: the dampers fail-safe (`stale_commands`). A road
 sample that arrived more than `stale_after` ago is held (`road_starvation`). A tick later than
-two periods counts as a `deadline_misses`.
+two periods counts as a `deadline_misses`. The age of every valid command when it arrives (the
+loop's command latency: the state's publication -> the command for it back at the plant, both on
+the plant's wall clock) goes into a histogram; `report_latency()` puts its p50/p99/max into the
+values (/diagnostics).
 """
 
 from collections.abc import Callable
+
+import numpy as np
 
 from cab_plant.node.road import road_input
 from cab_plant.node.stepper import RUNNING, Stepper
 from cabrig_common import names
 from cabrig_common.plausibility import Implausible, check_window
+
+
+class LatencyHistogram:
+    """Counts of latencies in `bin_ns` bins up to `bins` of them (bounded memory for any run
+    length; later ones count in the last bin, the maximum is kept exactly)."""
+
+    def __init__(self, bin_ns: int = 10_000, bins: int = 5_000):
+        self.bin_ns, self.counts = bin_ns, np.zeros(bins, dtype=np.int64)
+        self.n, self.max_ns = 0, 0
+
+    def add(self, ns: int) -> None:
+        ns = max(0, ns)
+        self.counts[min(ns // self.bin_ns, len(self.counts) - 1)] += 1
+        self.n += 1
+        self.max_ns = max(self.max_ns, ns)
+
+    def percentile_ns(self, q: float) -> int:
+        """The upper edge of the bin that holds the q-th percentile (0 < q <= 100; the last,
+        open bin's edge is the maximum)."""
+        i = int(np.searchsorted(np.cumsum(self.counts), q / 100 * self.n))
+        if i >= len(self.counts) - 1:
+            return self.max_ns
+        return min((i + 1) * self.bin_ns, self.max_ns)
 
 
 class Realtime(Stepper):
@@ -27,6 +55,7 @@ class Realtime(Stepper):
         self.steer_now = None
         self.road_t = float("-inf")
         self.last_tick = None
+        self.latency = LatencyHistogram()
 
     def command(self, stamp_ns: int | None, effort, problem: tuple[str, str] | None = None) -> None:
         """A damper command stamped `stamp_ns` with `effort` (N, fl fr rl rr), or invalid
@@ -40,6 +69,16 @@ class Realtime(Stepper):
                 return
         if self._take(effort, problem):
             self.cmd_stamp_ns = stamp_ns
+            self.latency.add(self._wall_ns() - stamp_ns)
+
+    def report_latency(self) -> None:
+        """The command latency so far into the values: p50, p99, max (ms) and the count."""
+        h = self.latency
+        if h.n:
+            for key, ns in (("p50", h.percentile_ns(50)), ("p99", h.percentile_ns(99)),
+                            ("max", h.max_ns)):
+                self.values[f"command_latency_{key}_ms"] = round(ns * 1e-6, 3)
+        self.values["command_latency_n"] = h.n
 
     def posts(self, stamp_ns: int, z, zdot) -> None:
         """A /road/posts sample (any stamp; its arrival time counts)."""

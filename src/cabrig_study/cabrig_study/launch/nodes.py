@@ -41,7 +41,9 @@ def commands(spec: RunSpec) -> list[NodeCommand]:
     road samples). In lockstep the recorder is composed into the plant's process
     (cabrig_study.compose; not with --standalone-recorder): the plant's command line then
     carries the recorder's parameters (their names differ from the plant's). In realtime it
-    keeps a process of its own: in the plant's it holds up the 400 Hz timer (docs/study.md)."""
+    keeps a process of its own (in the plant's it holds up the 400 Hz timer), and the mux with
+    its hosted controllers is composed into the plant's process instead (not with
+    --standalone-mux): the plant's command line carries the mux's parameters (docs/study.md)."""
     mode = "realtime" if spec.realtime else "lockstep"
     common = (*_p("mode", mode), *_p("use_sim_time", str(not spec.realtime).lower()))
     if spec.params_file:
@@ -70,7 +72,9 @@ def commands(spec: RunSpec) -> list[NodeCommand]:
     if spec.schedule:  # controller_select's publisher too: its first request precedes step 0
         waits += (names.CONTROLLER_SELECT,)
     recorder = (*_p("bag", spec.bag), *_p("wait_for_topics", _ros_list(waits)))
-    out = [NodeCommand("damper_mux", "cab_controller", "damper_mux", (*common, *mux))]
+    with_mux = spec.realtime and not spec.standalone_mux
+    out = [] if with_mux else [NodeCommand("damper_mux", "cab_controller", "damper_mux",
+                                           (*common, *mux))]
     composed = not (spec.standalone_recorder or spec.realtime)
     if not composed:
         out.insert(0, NodeCommand("recorder", "comfort_eval", "bag_recorder_node",
@@ -86,7 +90,10 @@ def commands(spec: RunSpec) -> list[NodeCommand]:
         out.append(NodeCommand("controller_select", "cab_controller", "controller_select",
                                (*common, *_p("schedule", _ros_list(schedule)),
                                 *_p("subscribers", 2))))   # mux + recorder
-    if not composed:
+    if with_mux:
+        out.append(NodeCommand("plant", "cabrig_study", "plant_with_mux",
+                               (*common, *plant, *mux)))
+    elif not composed:
         out.append(NodeCommand("plant", "cab_plant", "plant_node", (*common, *plant)))
     else:
         out.append(NodeCommand("plant", "cabrig_study", "plant_with_recorder",

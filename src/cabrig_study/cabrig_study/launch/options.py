@@ -27,8 +27,10 @@ where a ros2 CLI with the cabrig packages exists, the console scripts otherwise)
 mux (hosting the controller node of each --controller in its process, hot standby behind it:
 one topic hop fewer per step), the road rig, controller_select (with --switch) and last the
 plant, in lockstep with the bag recorder composed into its process (cabrig_study's
-plant_with_recorder: the plant's messages reach the recorder without a process hop; realtime:
-the recorder its own process, started first). Records every topic to the bag DIR, follows
+plant_with_recorder: the plant's messages reach the recorder without a process hop); in
+realtime with the mux (and its controllers) composed into the plant's process instead
+(plant_with_mux: the loop without a process hop) and the recorder its own process, started
+first. Records every topic to the bag DIR, follows
 the run's progress
 on /diagnostics, stops every process it started (also on Ctrl-C / SIGTERM) and exits 0 when
 the run completed (the plant finished --duration and the recorder closed the bag). Hot
@@ -72,6 +74,10 @@ options:
   --standalone-recorder  lockstep: bag_recorder_node its own process, started first and
                         stopped last (a dead plant then leaves a closed bag), instead of
                         composed with the plant; the same bag (realtime: always)
+  --standalone-mux      realtime: damper_mux (with its hosted controllers) its own process
+                        instead of composed with the plant (cabrig_study's plant_with_mux:
+                        the loop's command then comes back without a process hop; lockstep:
+                        always its own process, so that plant and mux use both cores)
   --step-timeout S      lockstep: wall s the plant waits for a step's command before the
                         dampers go fail-safe (plant step_timeout; the mux's command_timeout is
                         half of it); default 5, longer than the nodes' own 1 s so that a loaded
@@ -90,7 +96,8 @@ VALUED = ("--scenario", "--controller", "--select", "--fallback", "--switch", "-
           "--seed", "--speed", "--hardware", "--hardware-front", "--hardware-rear", "--bag",
           "--params-file", "--configuration", "--timeout", "--step-timeout", "--rt-priority")
 REPEATED = ("--controller", "--switch")
-FLAGS = ("--realtime", "--quiet", "--standalone-controllers", "--standalone-recorder")
+FLAGS = ("--realtime", "--quiet", "--standalone-controllers", "--standalone-recorder",
+         "--standalone-mux")
 
 
 class RigArgError(ValueError):
@@ -124,6 +131,7 @@ class RunSpec:
     quiet: bool = False
     standalone: bool = False                     # controllers as processes, not hosted
     standalone_recorder: bool = False            # the recorder a process, not with the plant
+    standalone_mux: bool = False                 # realtime: the mux a process, not with it
     rt_priority: int = 0                         # SCHED_FIFO priority of the loop (0: none)
 
     @property
@@ -260,6 +268,9 @@ def check(o: dict, scenarios: dict) -> RunSpec:
     params_file = o.get("--params-file")
     if params_file and not Path(params_file).is_file():
         problems.append(f"--params-file {params_file!r} does not exist")
+    if "--standalone-mux" in o and "--realtime" not in o:
+        problems.append("--standalone-mux needs --realtime (in lockstep the mux always runs in "
+                        "a process of its own)")
     rt_priority = o.get("--rt-priority")
     if rt_priority is not None:
         if "--realtime" not in o:
@@ -292,7 +303,7 @@ def check(o: dict, scenarios: dict) -> RunSpec:
         step_timeout=float(o.get("--step-timeout", DEFAULT_STEP_TIMEOUT)),
         timeout=float(o["--timeout"]) if "--timeout" in o else 120.0 + 20.0 * duration,
         quiet="--quiet" in o, standalone="--standalone-controllers" in o,
-        standalone_recorder="--standalone-recorder" in o,
+        standalone_recorder="--standalone-recorder" in o, standalone_mux="--standalone-mux" in o,
         rt_priority=int(rt_priority) if rt_priority and rt_priority.isdigit() else 0)
 
 
