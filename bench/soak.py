@@ -91,6 +91,9 @@ def parse_args(argv=None):
     ap.add_argument("--standalone-recorder", action="store_true",
                     help="lockstep: the recorder its own process (rig.sh "
                     "--standalone-recorder; realtime runs always have it)")
+    ap.add_argument("--standalone-mux", action="store_true",
+                    help="realtime: the mux its own process (rig.sh --standalone-mux) instead of "
+                    "composed with the plant")
     ap.add_argument("--rt-priority", type=int, default=0,
                     help="realtime: rig.sh --rt-priority N (the loop's nodes under SCHED_FIFO "
                     "N) and the probe at the same priority, so that it measures the graph "
@@ -106,6 +109,9 @@ def parse_args(argv=None):
         ap.error(f"--domain must be in [0, 232], got {a.domain}")
     if a.bag is not None and a.bag.exists():
         ap.error(f"--bag {a.bag} exists")
+    if a.standalone_mux and a.mode != "realtime":
+        ap.error("--standalone-mux is for realtime soaks (in lockstep the mux has its own "
+                 "process anyway)")
     if a.rt_priority and (a.mode != "realtime" or (why := rtsched.refusal(a.rt_priority))):
         ap.error(f"--rt-priority {a.rt_priority}: "
                  + ("needs --mode realtime" if a.mode != "realtime" else why))
@@ -332,6 +338,7 @@ def rig_command(a, bag: Path) -> list[str]:
         cmd += ["--controller", c]
     return (cmd + (["--realtime"] if a.mode == "realtime" else [])
             + (["--standalone-recorder"] if a.standalone_recorder else [])
+            + (["--standalone-mux"] if a.standalone_mux else [])
             + (["--rt-priority", str(a.rt_priority)] if a.rt_priority else []))
 
 
