@@ -9,8 +9,8 @@ answer with the law's forces stamped like the state, as the CDR bytes of the com
 (sensor_msgs/JointState `fl fr rl rr`, effort N). So a hosted law sees exactly what a standalone
 node sees. A state in the usual form (the plant's names in its order, every value within its
 limit) skips the checks' sorting and copies; any other goes through them, which name the fault
-(the same answer or refusal either way: tests/cab_controller/test_answer.py). That is 35 % of
-the mux's CPU for a state with two hosted controllers (bench: docs/cab_controller.md).
+(the same answer or refusal either way: tests/cab_controller/test_answer.py). It cut damper_mux's
+CPU for a state with two hosted controllers by a third (bench: docs/cab_controller.md).
 """
 
 from typing import NamedTuple
