@@ -75,9 +75,10 @@ options:
                         stopped last (a dead plant then leaves a closed bag), instead of
                         composed with the plant; the same bag (realtime: always)
   --standalone-mux      realtime: damper_mux (with its hosted controllers) its own process
-                        instead of composed with the plant (cabrig_study's plant_with_mux:
-                        the loop's command then comes back without a process hop; lockstep:
-                        always its own process, so that plant and mux use both cores)
+                        instead of composed with the plant (the default, cabrig_study's
+                        plant_with_mux: the loop's command comes back without a process hop);
+                        in lockstep the mux always has its own process (plant and mux then
+                        use both cores)
   --step-timeout S      lockstep: wall s the plant waits for a step's command before the
                         dampers go fail-safe (plant step_timeout; the mux's command_timeout is
                         half of it); default 5, longer than the nodes' own 1 s so that a loaded
