@@ -2,19 +2,23 @@
 recorder, or with the damper mux and its hosted controllers, in one process.
 
 What plant_with_recorder records, against the recorder as a process of its own, is
-test_hosted_controllers'; its SIGKILL is test_kill's; plant_with_mux runs in rig.sh's realtime
-tests (test_rt_priority, test_realtime_*); here: --help, refused configurations, a stop
-signal, the composed realtime loop."""
+test_hosted_controllers'; its SIGKILL is test_kill's; plant_with_mux's threads under SCHED_FIFO
+are test_rt_priority's; here: --help, refused configurations, a stop signal, and the composed
+realtime loop through rig.sh (the forwarded command is the hosted law's answer to the state of
+its stamp, and the plant reports the latency it saw)."""
 
 import signal
+import subprocess
 import time
 
+import numpy as np
 import pytest
-from conftest import wait_for
+from conftest import REPO, reaped, wait_for
 from rosutil import TestNode
 from sensor_msgs.msg import JointState
 
 from cabrig_common import msgs, names, qos
+from cabrig_common.cdr import parse_joint_state
 from cabrig_common.names import DT_NS
 from comfort_eval.bag import BagReader
 
@@ -86,3 +90,42 @@ def test_a_stop_signal_stores_what_is_in_flight_and_closes_the_bag(nodes, tmp_pa
     assert (bag / "metadata.yaml").is_file(), nodes.output(p)
     got = [m.effort[0] for _, _, m in BagReader(bag).messages([names.DAMPER_COMMAND])]
     assert got == [float(k) for k in range(burst)], nodes.output(p)
+
+
+def test_the_realtime_loop_in_the_plants_process(ros_domain, tmp_path):
+    """rig.sh --realtime (plant_with_mux): the damper command of a state is the hosted
+    skyhook's -c_sky * v_upper of that very state (the mux in the plant's process forwards the
+    active law's answer), nearly every state gets one, and the plant's /diagnostics count the
+    commands' latency."""
+    bag = tmp_path / "b"
+    with reaped(subprocess.Popen(
+            [str(REPO / "scripts" / "rig.sh"), "--scenario", "less", "--controller",
+             "skyhook_active_c20", "--controller", "passive", "--realtime", "--duration", "3",
+             "--quiet", "--bag", str(bag)],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)) as rig:
+        out, _ = rig.communicate(timeout=150)
+    assert rig.returncode == 0, out[-3000:]
+    logs = bag / "logs"  # the mux logs in the plant's process; no process of its own
+    assert "active controller: skyhook_active_c20" in (logs / "plant.log").read_text()
+    assert not (logs / "damper_mux.log").exists(), sorted(p.name for p in logs.iterdir())
+    reader = BagReader(bag)
+    upper_v = {}
+    for _, _, raw in reader.messages([names.STATE], raw=True):
+        m = parse_joint_state(raw)
+        upper_v[m.stamp_ns] = np.array(m.velocity[:4])
+    forwarded = [parse_joint_state(raw) for _, _, raw in
+                 reader.messages([names.DAMPER_COMMAND], raw=True)]
+    assert len(upper_v) > 1000 and len(forwarded) > 0.9 * len(upper_v), (len(upper_v),
+                                                                           len(forwarded))
+    skyhook = [c for c in forwarded if c.stamp_ns in upper_v
+               and np.array_equal(np.array(c.effort), -20e3 * upper_v[c.stamp_ns])]
+    assert len(skyhook) > 0.9 * len(forwarded)  # the rest: a fallback to passive under load
+    plant = {}
+    for _, _, msg in reader.messages([names.DIAGNOSTICS]):
+        for st in msg.status:
+            if st.name == "plant_node":
+                plant = {kv.key: kv.value for kv in st.values}
+    n = int(plant["command_latency_n"])
+    assert n > 0.9 * len(forwarded) - 400  # the last second's commands come after its report
+    assert 0 < float(plant["command_latency_p50_ms"]) <= float(plant["command_latency_p99_ms"])
+    assert float(plant["command_latency_p99_ms"]) <= float(plant["command_latency_max_ms"])
