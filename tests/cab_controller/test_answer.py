@@ -104,9 +104,9 @@ def test_the_usual_path_answers_exactly_what_the_full_checks_answer(preset, pos,
     law = make_law(preset)
     answerer = StateAnswerer(law, 0.1, sim_time=True)
     msg = parse_joint_state(raw)
-    usual = answerer._usual(msg)
+    usual = answerer._usual(msg, law.uses_stroke)
     try:
-        full = answerer._checked(msg)
+        full = answerer._checked(msg, law.uses_stroke)
     except (InvalidMessage, Implausible):
         assert usual == (None, None)
         return

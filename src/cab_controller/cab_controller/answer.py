@@ -51,23 +51,24 @@ class StateAnswerer:
         self._parse = JointStateParser()
         self._cmd = JointStateCdr("", names.CORNERS, ("effort",))
 
-    def _usual(self, msg):
+    @staticmethod
+    def _usual(msg, uses_stroke: bool):
         """(velocities, positions or None) of a state in the usual form (the names in the
         plant's order, every value within its plausibility limit), else (None, None)."""
         v = msg.velocity
         if msg.name != names.STATE_NAMES or len(v) != _N or not all(
                 -_V <= x <= _V for x in v):  # False for NaN too
             return None, None
-        if not self.law.uses_stroke:
+        if not uses_stroke:
             return np.array(v), None
         p = msg.position
         if len(p) != _N or not all(-_P <= x <= _P for x in p):
             return None, None
         return np.array(v), np.array(p)
 
-    def _checked(self, msg):
+    @staticmethod
+    def _checked(msg, uses_stroke: bool):
         """As `_usual`, for any state: raises InvalidMessage or Implausible naming the fault."""
-        uses_stroke = self.law.uses_stroke
         fields = ("velocity", "position") if uses_stroke else ("velocity",)
         state = read_joint_state(msg, names.STATE_NAMES, fields)
         check_values("velocity", state["velocity"])
@@ -79,12 +80,13 @@ class StateAnswerer:
         """The answer to the state in the CDR bytes `raw`, judged at `now_ns` (the node's
         clock); raises Unanswered."""
         law = self.law
+        uses_stroke = law.uses_stroke  # a layered law's is a property: ask it once
         try:
             msg = self._parse(raw)
-            v, pos = self._usual(msg)
+            v, pos = self._usual(msg, uses_stroke)
             if v is None:  # anything unusual: the full checks, which name what is wrong
-                v, pos = self._checked(msg)
-            stroke = pos[:4] - pos[4:] if law.uses_stroke else None
+                v, pos = self._checked(msg, uses_stroke)
+            stroke = pos[:4] - pos[4:] if uses_stroke else None
             new_run = self.gate.check(msg.stamp_ns, now_ns)
         except MalformedCdr as exc:
             raise Unanswered("rejected_states", f"state not answered: {exc}", "malformed") from None
