@@ -60,16 +60,18 @@ class Realtime(Stepper):
     def command(self, stamp_ns: int | None, effort, problem: tuple[str, str] | None = None) -> None:
         """A damper command stamped `stamp_ns` with `effort` (N, fl fr rl rr), or invalid
         (`problem` = (reason, text); stamp None: the bytes held no message)."""
+        now = self._wall_ns()  # its arrival
         if stamp_ns is not None:
             stale = self.params["stale_after"]
             try:  # the stale check trusts the stamp: it must be near our clock
-                check_window(stamp_ns, self._wall_ns(), stale, stale)
+                check_window(stamp_ns, now, stale, stale)
             except Implausible as exc:
                 self.reject(exc.reason, str(exc))
                 return
         if self._take(effort, problem):
             self.cmd_stamp_ns = stamp_ns
-            self.latency.add(self._wall_ns() - stamp_ns)
+            if stamp_ns is not None:
+                self.latency.add(now - stamp_ns)
 
     def report_latency(self) -> None:
         """The command latency so far into the values: p50, p99, max (ms) and the count."""
